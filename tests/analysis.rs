@@ -8,7 +8,8 @@ use anacomp::analysis::hydraulic::{cubic, point_from_patch, Damping, Hydraulic, 
 use anacomp::analysis::routh::{roots, routh_hurwitz};
 use anacomp::analysis::spectrum::{eigenvalues, stability, Verdict};
 use anacomp::analysis::sweep::{
-    border_search, growth, sweep, BorderSpec, Kick, Metric, Param, Probe, SweepSpec, System,
+    border_search, growth, step_budget, sweep, BorderSpec, Kick, Metric, Param, Probe, SweepSpec,
+    System,
 };
 use anacomp::analysis::{state_at, steady_state, AnalysisError};
 use anacomp::compile::{compile, Program};
@@ -321,6 +322,7 @@ fn the_border_is_found_at_the_analytic_pot_setting() {
         hi: 0.6,
         tol: 1e-4,
         max_iter: 40,
+        max_steps: None,
     };
     let b = border_search(&system, &[], &spec, &probe(None)).unwrap();
     assert!((b.value - 0.3).abs() < 2e-4, "border {}", b.value);
@@ -363,6 +365,7 @@ fn a_sweep_keeps_order_and_reports_bad_values() {
             ..probe(None)
         },
         border: None,
+        max_steps: None,
     };
     let count = std::sync::atomic::AtomicUsize::new(0);
     let rows = sweep(std::slice::from_ref(&spec), &|| {
@@ -390,6 +393,49 @@ fn a_sweep_keeps_order_and_reports_bad_values() {
     // a value that cannot be set is an error row, not a panic
     assert!(rows[3].error.is_some() && rows[3].metrics.iter().all(|v| v.is_nan()));
     assert!(Param::parse(&border_system(), "nodot").is_err());
+}
+
+#[test]
+fn a_step_budget_stops_every_run_of_a_sweep_and_a_border_search() {
+    let system = border_system();
+    let base = system.build(&[]).unwrap();
+    let own = anacomp::run_patch(&base.patch).unwrap().stats;
+    let own = own.steps + own.rejected;
+    // the automatic budget: the factor times the unchanged run's steps
+    let budget = step_budget(&base, 20.0).unwrap();
+    assert_eq!(budget, (20 * own).max(1000));
+    let param = Param::parse(&system, "P.setting").unwrap();
+    let spec = |max_steps| SweepSpec {
+        system: system.clone(),
+        param: param.clone(),
+        values: vec![0.2, 0.45],
+        fixed: Vec::new(),
+        metrics: vec![Metric::Decrement],
+        probe: probe(None),
+        border: None,
+        max_steps,
+    };
+    // within the budget every run completes, as without one
+    let rows = &sweep(&[spec(Some(budget))], &|| ())[0];
+    let free = &sweep(&[spec(None)], &|| ())[0];
+    assert_eq!(rows, free);
+    assert!(rows.iter().all(|r| r.error.is_none()));
+    // a budget below a run's steps stops each run with the budget's error
+    let rows = &sweep(&[spec(Some(own / 2))], &|| ())[0];
+    for r in rows {
+        let e = r.error.as_deref().unwrap_or("");
+        assert!(e.contains("step budget"), "{r:?}");
+    }
+    let border = BorderSpec {
+        param,
+        lo: 0.1,
+        hi: 0.6,
+        tol: 1e-4,
+        max_iter: 40,
+        max_steps: Some(own / 2),
+    };
+    let e = border_search(&system, &[], &border, &probe(None)).unwrap_err();
+    assert!(e.to_string().contains("step budget"), "{e}");
 }
 
 #[test]
@@ -574,4 +620,187 @@ fn sweep_command_writes_csv_and_plot() {
     assert_eq!(code, 2, "{err}");
     let (code, _, _) = anacomp(&["sweep", "--copying", "--param", "Fw", "--range", "1:2"]);
     assert_eq!(code, 2);
+    // a step budget too small for a run: the row says so; a bad one is refused
+    let sweep_with = |budget: &str| {
+        anacomp(&[
+            "sweep",
+            patch.to_str().unwrap(),
+            "--param",
+            "P.setting",
+            "--values",
+            "0.2",
+            "--metrics",
+            "decrement",
+            "--max-steps",
+            budget,
+            "-q",
+        ])
+    };
+    let (code, out, err) = sweep_with("10");
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("NaN") && out.contains("step budget"), "{out}");
+    assert!(err.contains("1 failed"), "{err}");
+    let (code, out, _) = sweep_with("auto");
+    assert!(code == 0 && !out.contains("step budget"), "{out}");
+    let (code, _, err) = sweep_with("many");
+    assert_eq!(code, 2);
+    assert!(err.contains("--max-steps `many`"), "{err}");
+}
+
+/// The bundled sine generator with other run settings.
+fn sine_with(run: &str) -> (Patch, Program, RunPlan) {
+    let text = std::fs::read_to_string("patches/sine_generator.ron").unwrap();
+    let i = text.find("    run: (").unwrap();
+    load(&format!("{}    run: {run},\n)\n", &text[..i]))
+}
+
+#[test]
+fn steps_beyond_the_methods_stability_on_a_mode_are_reported() {
+    use anacomp::analysis::steps::{amplification, check, GROWTH_LIMIT};
+    let amp = |r: &anacomp::exec::Record| {
+        let s = r.trace("sin").unwrap();
+        let c = r.trace("-cos").unwrap();
+        let k = r.times.len() - 1;
+        s.values[k].hypot(c.values[k])
+    };
+    // Dormand–Prince at a loose rtol, steps up to 2 s on ω = 1: y = hω = 2 is
+    // beyond |R(iy)| ≤ 1 (y ≤ 0.9972) and the amplitude of 8 V grows
+    let (_, prog, plan) = sine_with(
+        "(method: DormandPrince(rtol: 1e-2, atol: 1e-6), duration: 200.0, record_interval: 2.0)",
+    );
+    let r = anacomp::exec::run(&prog, &plan).unwrap();
+    let found = check(&prog, &plan, &r).unwrap();
+    assert_eq!(found.len(), 1, "{found:?}");
+    let m = &found[0];
+    assert!((m.lambda.im.abs() - 1.0).abs() < 1e-6 && m.lambda.re.abs() < 1e-6);
+    assert_eq!(m.integrators, ["I1", "I2"]);
+    assert_eq!(m.step, r.largest_step);
+    assert!(m.amplification > 1.0 && m.exact == 1.0);
+    // the honest step is DP5's crossing of the imaginary axis, 0.99719
+    assert!(
+        (m.stable_step - 0.997_189).abs() < 1e-5,
+        "{}",
+        m.stable_step
+    );
+    // the run did grow, and by no more than the worst case
+    let grown = amp(&r) / 8.0;
+    assert!(
+        grown > GROWTH_LIMIT && grown <= m.run_growth,
+        "{grown} vs {}",
+        m.run_growth
+    );
+    // the remedy the warning gives: the same rtol with max_step at the honest
+    // step is not amplified; what is left of the amplitude's error (0.7 %)
+    // comes from the restarts at the comparator's 64 events, each from the
+    // dense output (4th order, not norm-preserving) at rtol 1e-2
+    let (_, prog, plan) = sine_with(&format!(
+        "(method: DormandPrince(rtol: 1e-2, atol: 1e-6, max_step: {}), duration: 200.0, record_interval: 2.0)",
+        m.stable_step
+    ));
+    let r = anacomp::exec::run(&prog, &plan).unwrap();
+    assert!(check(&prog, &plan, &r).unwrap().is_empty());
+    assert!(
+        (amp(&r) / 8.0 - 1.0).abs() < GROWTH_LIMIT - 1.0,
+        "{}",
+        amp(&r)
+    );
+    // RK4: stable on the imaginary axis up to 2√2; its bundled h = 0.01 is
+    // fine, h = 2.9 is not
+    let (_, prog, plan) =
+        sine_with("(method: Rk4(step: 2.9), duration: 290.0, record_interval: 2.9)");
+    let r = anacomp::exec::run(&prog, &plan).unwrap();
+    let found = check(&prog, &plan, &r).unwrap();
+    assert_eq!(found.len(), 1);
+    let y = 2.0 * 2f64.sqrt();
+    assert!(
+        (found[0].stable_step - y).abs() < 1e-6,
+        "{}",
+        found[0].stable_step
+    );
+    let rk4 = anacomp::patch::Method::Rk4 { step: 1.0 };
+    assert!((amplification(&rk4, Complex::new(0.0, y)) - 1.0).abs() < 1e-12);
+    let (patch, prog, plan) = load(&std::fs::read_to_string("patches/sine_generator.ron").unwrap());
+    let r = anacomp::exec::run(&prog, &plan).unwrap();
+    assert!(
+        check(&prog, &plan, &r).unwrap().is_empty(),
+        "{}",
+        patch.title
+    );
+}
+
+#[test]
+fn the_copying_patch_at_a_loose_tolerance_stays_right_within_its_max_step() {
+    // the bundled scaled patch carries max_step = 0.9/ωf* (computer time):
+    // at rtol 3e-3 it gives the tight run's events and z within 1e-5 in
+    // (measured 3e-6 in); without it the steps reach h·ωf* = 1.44, the sine
+    // generator is amplified 0.2 % a step and overloads within 1 s, the run
+    // is warned about, and over the full 50 s z ends up a third of an inch
+    // off with 408 854 events (the "event storm" of docs/speed.md)
+    let text = std::fs::read_to_string("patches/copying_scaled.ron").unwrap();
+    assert!(text.contains("max_step: 0.0045,"));
+    let run = |t: &str| {
+        let (_, prog, plan) = load(t);
+        let r = anacomp::exec::run(&prog, &plan).unwrap();
+        let w = anacomp::analysis::steps::check(&prog, &plan, &r).unwrap();
+        (r, w)
+    };
+    let (tight, w) = run(&text);
+    assert!(w.is_empty());
+    let loose = text.replace(
+        "rtol: 1e-8,\n            atol: 1e-12,",
+        "rtol: 3e-3,\n            atol: 1e-9,",
+    );
+    assert_ne!(loose, text);
+    let (r, w) = run(&loose);
+    assert!(w.is_empty(), "{w:?}");
+    assert_eq!(r.stats.events, tight.stats.events);
+    let z = |r: &anacomp::exec::Record| -> Vec<f64> {
+        r.trace("z").unwrap().problem_values().collect()
+    };
+    let dz = z(&r)
+        .iter()
+        .zip(z(&tight))
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(dz < 1e-5, "{dz}");
+    // without: 5 s of computer time suffice to see the generator overload
+    let unlimited = loose
+        .replace("            max_step: 0.0045,\n", "")
+        .replace("duration: 50.0,", "duration: 5.0,");
+    let (r, w) = run(&unlimited);
+    assert!(
+        !w.is_empty() && w[0].integrators.contains(&"S".to_string()),
+        "{w:?}"
+    );
+    assert!(
+        r.overloads.iter().any(|o| o.element == "SIN"),
+        "{:?}",
+        r.overloads
+    );
+}
+
+#[test]
+fn run_warns_about_steps_that_amplify_a_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("sine.ron");
+    let text = std::fs::read_to_string("patches/sine_generator.ron").unwrap();
+    let i = text.find("    run: (").unwrap();
+    let loose = format!(
+        "{}    run: (method: DormandPrince(rtol: 1e-2, atol: 1e-6), duration: 100.0, record_interval: 2.0),\n)\n",
+        &text[..i]
+    );
+    std::fs::write(&path, loose).unwrap();
+    let (code, out, err) = anacomp(&["run", path.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("(longest 1.5"), "{out}");
+    for want in [
+        "warning: Dormand–Prince",
+        "of I1, I2",
+        "keep the step at most 9.97",
+    ] {
+        assert!(err.contains(want), "no `{want}` in {err}");
+    }
+    // the bundled patch at its own settings: no warning
+    let (code, _, err) = anacomp(&["run", "patches/sine_generator.ron", "-q"]);
+    assert!(code == 0 && !err.contains("warning"), "{err}");
 }

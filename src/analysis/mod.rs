@@ -18,6 +18,8 @@
 //! - [`decrement`]: peaks of a transient and their logarithmic decrement;
 //! - [`border`]: the stability border by simulation (§3.4): bisection of a
 //!   parameter until the transient neither grows nor decays;
+//! - [`steps`]: whether a run's longest step was inside its method's
+//!   stability region for the patch's modes;
 //! - [`sweep`]: one parameter over a list of values, runs in parallel
 //!   (rayon), metrics per run; [`plot`] draws them.
 //!
@@ -32,6 +34,7 @@ pub mod plot;
 pub mod routh;
 pub mod spectrum;
 pub mod start;
+pub mod steps;
 pub mod structure;
 pub mod sweep;
 

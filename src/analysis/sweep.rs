@@ -312,6 +312,11 @@ pub struct BorderSpec {
     pub tol: f64,
     /// Largest number of halvings.
     pub max_iter: usize,
+    /// Each run's step budget (`run.max_steps`); `None`: the patch's own.
+    /// A run near a border, or one whose slide can never move, may crawl:
+    /// a budget a few times a nominal run's steps stops it early with
+    /// [`RunError::StepBudget`] instead of at the default 10⁸ steps.
+    pub max_steps: Option<u64>,
 }
 
 /// One sweep: a system, the swept parameter and its values, fixed settings
@@ -332,6 +337,8 @@ pub struct SweepSpec {
     pub probe: Probe,
     /// The border search, if a border metric is asked for.
     pub border: Option<BorderSpec>,
+    /// Each run's step budget (`run.max_steps`); `None`: the patch's own.
+    pub max_steps: Option<u64>,
 }
 
 /// One run's metrics.
@@ -343,6 +350,28 @@ pub struct SweepRow {
     pub metrics: Vec<f64>,
     /// Why a metric is missing, if one is.
     pub error: Option<String>,
+}
+
+/// `built` with its runs' step budget set to `max_steps` (if given).
+fn budgeted(mut built: Built, max_steps: Option<u64>) -> Built {
+    if max_steps.is_some() {
+        built.patch.run.max_steps = max_steps;
+    }
+    built
+}
+
+/// A step budget for the runs of a sweep or border search: `factor` times
+/// the steps of `built`'s own run (at least 1000), so that a run which
+/// crawls (a border too near, a slide that can never move) stops after a
+/// few nominal runs' worth of work instead of the default 10⁸ steps.
+///
+/// # Errors
+/// `built` cannot be compiled or run.
+pub fn step_budget(built: &Built, factor: f64) -> Result<u64, AnalysisError> {
+    let (prog, plan) = compile_plan(&built.patch)?;
+    let r = run(&prog, &plan)?;
+    let steps = (r.stats.steps + r.stats.rejected) as f64;
+    Ok((factor * steps).max(1000.0).min(u64::MAX as f64) as u64)
 }
 
 fn compile_plan(patch: &Patch) -> Result<(Program, RunPlan), AnalysisError> {
@@ -482,7 +511,7 @@ pub fn border_search(
     let mut measure = |v: f64| {
         let mut a = fixed.to_vec();
         a.push((spec.param.clone(), v));
-        growth(&system.build(&a)?, probe)
+        growth(&budgeted(system.build(&a)?, spec.max_steps), probe)
     };
     bisect(&mut measure, spec.lo, spec.hi, spec.tol, spec.max_iter)
 }
@@ -509,7 +538,7 @@ fn merit(built: &Built, record: &Record) -> Result<crate::copying::Merit, Analys
 pub fn run_point(spec: &SweepSpec, value: f64) -> Result<Vec<f64>, AnalysisError> {
     let mut a = spec.fixed.clone();
     a.push((spec.param.clone(), value));
-    let built = spec.system.build(&a)?;
+    let built = budgeted(spec.system.build(&a)?, spec.max_steps);
     let (prog, plan) = compile_plan(&built.patch)?;
     let needs_run = spec.metrics.iter().any(|m| {
         matches!(
@@ -623,7 +652,7 @@ pub fn run_point(spec: &SweepSpec, value: f64) -> Result<Vec<f64>, AnalysisError
                 (Some(b), Some(bs)) => {
                     let mut a2 = a.clone();
                     a2.push((bs.param.clone(), b.value));
-                    let built2 = spec.system.build(&a2)?;
+                    let built2 = budgeted(spec.system.build(&a2)?, spec.max_steps);
                     let (p2, plan2) = compile_plan(&built2.patch)?;
                     merit(&built2, &run(&p2, &plan2)?)?.delta_e
                 }

@@ -6,8 +6,8 @@ use crate::analysis::hydraulic::{cubic, point_from_patch, Cubic, Damping, Hydrau
 use crate::analysis::plot::{Curve, Figure, Panel};
 use crate::analysis::spectrum::{stability as linearise, Mode, Stability, Verdict};
 use crate::analysis::sweep::{
-    border_search, parse_values, sweep as run_sweep, BorderSpec, Metric, Param, Probe, SweepRow,
-    SweepSpec, System,
+    border_search, parse_values, step_budget, sweep as run_sweep, BorderSpec, Metric, Param, Probe,
+    SweepRow, SweepSpec, System,
 };
 use crate::analysis::{state_at, steady_state, AnalysisError};
 use crate::compile::{Program, SwitchKind};
@@ -32,6 +32,14 @@ impl From<AnalysisError> for Failure {
     }
 }
 
+/// `--max-steps auto`: each run of a sweep or border search may take this
+/// many times the steps of the unchanged system's run. Over the ranges of the
+/// copying system's studies (`docs/analysis.md`) a run takes 0.12× (ωf = 100)
+/// to 2.0× (ωf = 4000, v = 1) the nominal steps, and 8× with Fw = 2000 lb,
+/// beyond what the piston can push; a run that needs more than twenty times
+/// is crawling (a step pinned by a chattering or near-singular point).
+const AUTO_BUDGET: f64 = 20.0;
+
 /// Which system: a patch file, or the copying system built from parameters.
 #[derive(Debug, Args)]
 pub(super) struct SystemArgs {
@@ -50,6 +58,12 @@ pub(super) struct SystemArgs {
     /// The copying patch's reference frequency ω̂ (rad/s).
     #[arg(long, default_value_t = DEFAULT_OMEGA_HAT)]
     omega_hat: f64,
+    /// Step budget of each run of a sweep or border search: a number, `auto`
+    /// (20 × the steps of the unchanged system's run, measured first) or
+    /// `patch` (the patch's own `run.max_steps`, default 10⁸). A run that
+    /// spends it fails with an error naming the time it reached.
+    #[arg(long, value_name = "N|auto|patch", default_value = "auto")]
+    max_steps: String,
 }
 
 impl SystemArgs {
@@ -87,6 +101,20 @@ impl SystemArgs {
                     Some(p),
                 ))
             }
+        }
+    }
+
+    /// The per-run step budget `--max-steps` asks for.
+    fn budget(&self, system: &System) -> Result<Option<u64>, Failure> {
+        match self.max_steps.trim() {
+            "patch" => Ok(None),
+            "auto" => Ok(Some(step_budget(&system.build(&[])?, AUTO_BUDGET)?)),
+            n => match n.parse::<u64>() {
+                Ok(v) if v > 0 => Ok(Some(v)),
+                _ => Err(Failure::Input(format!(
+                    "--max-steps `{n}` is not a positive whole number, `auto` or `patch`"
+                ))),
+            },
         }
     }
 
@@ -422,6 +450,7 @@ pub(super) fn stability(a: &StabilityArgs) -> Result<ExitCode, Failure> {
             hi,
             tol: a.tol,
             max_iter: 60,
+            max_steps: a.system.budget(&system)?,
         };
         let t0 = Instant::now();
         let b = border_search(&system, &[], &spec, &probe)?;
@@ -622,6 +651,7 @@ pub(super) fn sweep(a: &SweepArgs) -> Result<ExitCode, Failure> {
         .as_deref()
         .map(|l| l.split(',').map(|s| s.trim().to_string()).collect())
         .unwrap_or_default();
+    let max_steps = a.system.budget(&system)?;
     let border = match &a.border {
         Some(b) => {
             let (lo, hi) = pair(a.bracket.as_deref().unwrap_or(""), "--bracket")?;
@@ -631,6 +661,7 @@ pub(super) fn sweep(a: &SweepArgs) -> Result<ExitCode, Failure> {
                 hi,
                 tol: a.tol,
                 max_iter: 60,
+                max_steps,
             })
         }
         None => None,
@@ -667,6 +698,7 @@ pub(super) fn sweep(a: &SweepArgs) -> Result<ExitCode, Failure> {
             metrics: metrics.clone(),
             probe: probe.clone(),
             border: border.clone(),
+            max_steps,
         })
         .collect();
     let total = (values.len() * specs.len()) as u64;

@@ -614,11 +614,60 @@ fn run(a: &RunArgs) -> Result<ExitCode, Failure> {
             );
         }
     }
+    warn_amplified_modes(&a.patch, &prog, &plan, &record);
     write_outputs(a, &record)?;
     if a.fail_on_overload && !record.overloads.is_empty() {
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Warn (stderr) about modes the run's longest step amplified beyond their
+/// true growth: a result that may be wrong although every step passed the
+/// error test (`analysis::steps`).
+pub(crate) fn warn_amplified_modes(
+    path: &Path,
+    prog: &crate::compile::Program,
+    plan: &RunPlan,
+    record: &Record,
+) {
+    let found = match crate::analysis::steps::check(prog, plan, record) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!(
+                "{}: note: the steps' stability was not checked ({e})",
+                path.display()
+            );
+            return;
+        }
+    };
+    let method = match plan.settings.method {
+        patch::Method::Rk4 { .. } => "RK4",
+        patch::Method::DormandPrince { .. } => "Dormand–Prince",
+    };
+    for m in &found {
+        let growth = if m.run_growth.is_finite() && m.run_growth < 1e6 {
+            format!("×{:.3}", m.run_growth)
+        } else {
+            "unbounded".into()
+        };
+        eprintln!(
+            "{}: warning: {method} at the run's longest step h = {:.4e} s amplifies the mode \
+             λ = {:.4e} {:+.4e}i 1/s (problem time) of {} (linearised at the initial state) by {:.4} % a step, \
+             where it should grow by {:.4} %; over {} steps at most {growth}. The result may be \
+             wrong although every step passed the error test: keep the step at most {:.3e} s \
+             (`max_step` in the run's method) or tighten rtol.",
+            path.display(),
+            m.step,
+            m.lambda.re,
+            m.lambda.im.abs(),
+            m.integrators.join(", "),
+            100.0 * (m.amplification - 1.0),
+            100.0 * (m.exact - 1.0),
+            record.stats.steps,
+            m.stable_step,
+        );
+    }
 }
 
 fn write_outputs(a: &RunArgs, record: &Record) -> Result<(), Failure> {
@@ -700,8 +749,8 @@ fn print_summary(path: &Path, patch: &Patch, r: &Record, wall: f64) {
         r.times.len()
     );
     println!(
-        "  steps {}, rejected {}, right-hand-side evaluations {}, events {}; {:.3} s of wall time",
-        r.stats.steps, r.stats.rejected, r.stats.rhs_evals, r.stats.events, wall
+        "  steps {} (longest {:.3e} s), rejected {}, right-hand-side evaluations {}, events {}; {:.3} s of wall time",
+        r.stats.steps, r.largest_step, r.stats.rejected, r.stats.rhs_evals, r.stats.events, wall
     );
     if patch.machine.kind == patch::PatchKind::Scaled {
         if r.overloads.is_empty() {

@@ -68,6 +68,17 @@ pub const ATOL: f64 = 1e-11;
 /// breakpoints fall on samples, so the kinks of `e(t)` are sampled).
 pub const RECORD_INTERVAL: f64 = 1e-3;
 
+/// Largest `h·ω` of the cutting-force sine generator (an undamped pair at
+/// `±i ωf*`): Dormand–Prince's stability function satisfies
+/// `|R(iy)| ≤ 1` only for `y ≤ 0.9972`, and beyond it amplifies the
+/// generator by `|R(iy)|` a step (0.02 % at `y = 1.16`, 3.2 % at `y = 2`)
+/// while the error estimate passes: at `rtol ≥ 1e-3` the steps reach that
+/// far and the run goes wrong (`analysis::steps`). The patch's `max_step`
+/// is `SINE_STEP / ωf*` (or the record interval, if shorter); at its own
+/// `rtol` the steps are far shorter, so the limit only matters to a user
+/// who loosens the tolerance.
+pub const SINE_STEP: f64 = 0.9;
+
 /// Why a patch could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BuildError {
@@ -661,7 +672,8 @@ pub fn unscaled_patch_with_input(
             method: Method::DormandPrince {
                 rtol: RTOL,
                 atol: ATOL,
-                max_step: None,
+                max_step: (wfs > 0.0 && SINE_STEP / wfs < omega_hat * RECORD_INTERVAL)
+                    .then(|| SINE_STEP / wfs),
             },
             duration: omega_hat * end,
             record_interval: omega_hat * RECORD_INTERVAL,

@@ -134,6 +134,9 @@ pub struct Record {
     pub events: Vec<Event>,
     /// Work counts.
     pub stats: Stats,
+    /// The longest step taken, computer seconds (0 before any step): what
+    /// [`crate::analysis::steps::check`] compares with the patch's modes.
+    pub largest_step: f64,
 }
 
 impl Record {

@@ -745,6 +745,7 @@ impl<'p> Executor<'p> {
                 continue;
             }
             self.stats.steps += 1;
+            self.record.largest_step = self.record.largest_step.max(h);
             self.gend.copy_from_slice(&self.ws.guards);
             self.sig_end.copy_from_slice(&self.ws.sig);
             // earliest event in the step, as a fraction of it
