@@ -8,8 +8,8 @@ use anacomp::analysis::hydraulic::{cubic, point_from_patch, Damping, Hydraulic, 
 use anacomp::analysis::routh::{roots, routh_hurwitz};
 use anacomp::analysis::spectrum::{eigenvalues, stability, Verdict};
 use anacomp::analysis::sweep::{
-    border_search, growth, step_budget, sweep, BorderSpec, Kick, Metric, Param, Probe, SweepSpec,
-    System,
+    border_search, growth, step_budget, sweep, BorderSpec, Kick, Metric, Param, Probe,
+    RunOverrides, SweepSpec, System,
 };
 use anacomp::analysis::{state_at, steady_state, AnalysisError};
 use anacomp::compile::{compile, Program};
@@ -322,7 +322,7 @@ fn the_border_is_found_at_the_analytic_pot_setting() {
         hi: 0.6,
         tol: 1e-4,
         max_iter: 40,
-        max_steps: None,
+        run: RunOverrides::default(),
     };
     let b = border_search(&system, &[], &spec, &probe(None)).unwrap();
     assert!((b.value - 0.3).abs() < 2e-4, "border {}", b.value);
@@ -365,7 +365,7 @@ fn a_sweep_keeps_order_and_reports_bad_values() {
             ..probe(None)
         },
         border: None,
-        max_steps: None,
+        run: RunOverrides::default(),
     };
     let count = std::sync::atomic::AtomicUsize::new(0);
     let rows = sweep(std::slice::from_ref(&spec), &|| {
@@ -413,7 +413,10 @@ fn a_step_budget_stops_every_run_of_a_sweep_and_a_border_search() {
         metrics: vec![Metric::Decrement],
         probe: probe(None),
         border: None,
-        max_steps,
+        run: RunOverrides {
+            max_steps,
+            ..RunOverrides::default()
+        },
     };
     // within the budget every run completes, as without one
     let rows = &sweep(&[spec(Some(budget))], &|| ())[0];
@@ -432,7 +435,10 @@ fn a_step_budget_stops_every_run_of_a_sweep_and_a_border_search() {
         hi: 0.6,
         tol: 1e-4,
         max_iter: 40,
-        max_steps: Some(own / 2),
+        run: RunOverrides {
+            max_steps: Some(own / 2),
+            ..RunOverrides::default()
+        },
     };
     let e = border_search(&system, &[], &border, &probe(None)).unwrap_err();
     assert!(e.to_string().contains("step budget"), "{e}");
@@ -803,4 +809,38 @@ fn run_warns_about_steps_that_amplify_a_mode() {
     // the bundled patch at its own settings: no warning
     let (code, _, err) = anacomp(&["run", "patches/sine_generator.ron", "-q"]);
     assert!(code == 0 && !err.contains("warning"), "{err}");
+}
+
+#[test]
+fn run_overrides_set_tolerances_and_budget_and_refuse_them_for_rk4() {
+    use anacomp::patch::Method;
+    let o = RunOverrides {
+        max_steps: Some(5000),
+        rtol: Some(1e-3),
+        atol: Some(1e-7),
+    };
+    let b = o.apply(border_system().build(&[]).unwrap()).unwrap();
+    assert!(
+        matches!(b.patch.run.method, Method::DormandPrince { rtol, atol, .. } if rtol == 1e-3 && atol == 1e-7),
+        "{:?}",
+        b.patch.run.method
+    );
+    assert_eq!(b.patch.run.max_steps, Some(5000));
+    let rk4 = System::Patch {
+        text: std::fs::read_to_string("patches/sine_generator.ron").unwrap(),
+        file: None,
+    };
+    let e = o.apply(rk4.build(&[]).unwrap()).unwrap_err();
+    assert!(e.to_string().contains("RK4"), "{e}");
+    // a budget alone is fine for RK4; a bad tolerance is refused
+    let budget = RunOverrides {
+        max_steps: Some(10),
+        ..RunOverrides::default()
+    };
+    assert!(budget.apply(rk4.build(&[]).unwrap()).is_ok());
+    let bad = RunOverrides {
+        rtol: Some(0.0),
+        ..RunOverrides::default()
+    };
+    assert!(bad.apply(border_system().build(&[]).unwrap()).is_err());
 }

@@ -16,7 +16,7 @@ use crate::copying::reproduce::record_merit;
 use crate::copying::unscaled::unscaled_patch;
 use crate::exec::{run, Record, RunError, RunPlan};
 use crate::patch::edit::{apply, Edit};
-use crate::patch::{io, Patch};
+use crate::patch::{io, Method, Patch};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -312,11 +312,57 @@ pub struct BorderSpec {
     pub tol: f64,
     /// Largest number of halvings.
     pub max_iter: usize,
+    /// Run settings changed for every run of the search.
+    pub run: RunOverrides,
+}
+
+/// Run settings a sweep or border search changes in every patch it runs.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RunOverrides {
     /// Each run's step budget (`run.max_steps`); `None`: the patch's own.
     /// A run near a border, or one whose slide can never move, may crawl:
     /// a budget a few times a nominal run's steps stops it early with
     /// [`RunError::StepBudget`] instead of at the default 10⁸ steps.
     pub max_steps: Option<u64>,
+    /// Dormand–Prince's relative tolerance; `None`: the patch's own.
+    pub rtol: Option<f64>,
+    /// Dormand–Prince's absolute tolerance (the patch's signal units);
+    /// `None`: the patch's own.
+    pub atol: Option<f64>,
+}
+
+impl RunOverrides {
+    /// `built` with these settings.
+    ///
+    /// # Errors
+    /// A tolerance for a patch that integrates with RK4, or one that is
+    /// not positive and finite.
+    pub fn apply(&self, mut built: Built) -> Result<Built, AnalysisError> {
+        if self.max_steps.is_some() {
+            built.patch.run.max_steps = self.max_steps;
+        }
+        if self.rtol.is_none() && self.atol.is_none() {
+            return Ok(built);
+        }
+        let Method::DormandPrince { rtol, atol, .. } = &mut built.patch.run.method else {
+            return Err(AnalysisError::Argument(
+                "a tolerance applies to Dormand–Prince; this patch integrates with RK4 \
+                 (change its step instead)"
+                    .into(),
+            ));
+        };
+        for (name, v, field) in [("rtol", self.rtol, rtol), ("atol", self.atol, atol)] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(AnalysisError::Argument(format!(
+                        "{name} = {v} must be positive and finite"
+                    )));
+                }
+                *field = v;
+            }
+        }
+        Ok(built)
+    }
 }
 
 /// One sweep: a system, the swept parameter and its values, fixed settings
@@ -337,8 +383,8 @@ pub struct SweepSpec {
     pub probe: Probe,
     /// The border search, if a border metric is asked for.
     pub border: Option<BorderSpec>,
-    /// Each run's step budget (`run.max_steps`); `None`: the patch's own.
-    pub max_steps: Option<u64>,
+    /// Run settings changed for every run.
+    pub run: RunOverrides,
 }
 
 /// One run's metrics.
@@ -350,14 +396,6 @@ pub struct SweepRow {
     pub metrics: Vec<f64>,
     /// Why a metric is missing, if one is.
     pub error: Option<String>,
-}
-
-/// `built` with its runs' step budget set to `max_steps` (if given).
-fn budgeted(mut built: Built, max_steps: Option<u64>) -> Built {
-    if max_steps.is_some() {
-        built.patch.run.max_steps = max_steps;
-    }
-    built
 }
 
 /// A step budget for the runs of a sweep or border search: `factor` times
@@ -511,7 +549,7 @@ pub fn border_search(
     let mut measure = |v: f64| {
         let mut a = fixed.to_vec();
         a.push((spec.param.clone(), v));
-        growth(&budgeted(system.build(&a)?, spec.max_steps), probe)
+        growth(&spec.run.apply(system.build(&a)?)?, probe)
     };
     bisect(&mut measure, spec.lo, spec.hi, spec.tol, spec.max_iter)
 }
@@ -538,7 +576,7 @@ fn merit(built: &Built, record: &Record) -> Result<crate::copying::Merit, Analys
 pub fn run_point(spec: &SweepSpec, value: f64) -> Result<Vec<f64>, AnalysisError> {
     let mut a = spec.fixed.clone();
     a.push((spec.param.clone(), value));
-    let built = budgeted(spec.system.build(&a)?, spec.max_steps);
+    let built = spec.run.apply(spec.system.build(&a)?)?;
     let (prog, plan) = compile_plan(&built.patch)?;
     let needs_run = spec.metrics.iter().any(|m| {
         matches!(
@@ -652,7 +690,7 @@ pub fn run_point(spec: &SweepSpec, value: f64) -> Result<Vec<f64>, AnalysisError
                 (Some(b), Some(bs)) => {
                     let mut a2 = a.clone();
                     a2.push((bs.param.clone(), b.value));
-                    let built2 = budgeted(spec.system.build(&a2)?, spec.max_steps);
+                    let built2 = spec.run.apply(spec.system.build(&a2)?)?;
                     let (p2, plan2) = compile_plan(&built2.patch)?;
                     merit(&built2, &run(&p2, &plan2)?)?.delta_e
                 }

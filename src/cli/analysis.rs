@@ -7,7 +7,7 @@ use crate::analysis::plot::{Curve, Figure, Panel};
 use crate::analysis::spectrum::{stability as linearise, Mode, Stability, Verdict};
 use crate::analysis::sweep::{
     border_search, parse_values, step_budget, sweep as run_sweep, BorderSpec, Metric, Param, Probe,
-    SweepRow, SweepSpec, System,
+    RunOverrides, SweepRow, SweepSpec, System,
 };
 use crate::analysis::{state_at, steady_state, AnalysisError};
 use crate::compile::{Program, SwitchKind};
@@ -64,6 +64,14 @@ pub(super) struct SystemArgs {
     /// spends it fails with an error naming the time it reached.
     #[arg(long, value_name = "N|auto|patch", default_value = "auto")]
     max_steps: String,
+    /// Dormand–Prince's relative tolerance for every run of a sweep or
+    /// border search (default: the patch's own).
+    #[arg(long, value_name = "R")]
+    rtol: Option<f64>,
+    /// Dormand–Prince's absolute tolerance, in the patch's signal units, for
+    /// every run of a sweep or border search (default: the patch's own).
+    #[arg(long, value_name = "A")]
+    atol: Option<f64>,
 }
 
 impl SystemArgs {
@@ -104,18 +112,27 @@ impl SystemArgs {
         }
     }
 
-    /// The per-run step budget `--max-steps` asks for.
-    fn budget(&self, system: &System) -> Result<Option<u64>, Failure> {
-        match self.max_steps.trim() {
-            "patch" => Ok(None),
-            "auto" => Ok(Some(step_budget(&system.build(&[])?, AUTO_BUDGET)?)),
+    /// The run settings `--max-steps`, `--rtol` and `--atol` ask for (the
+    /// automatic budget measured at the asked-for tolerances).
+    fn overrides(&self, system: &System) -> Result<RunOverrides, Failure> {
+        let mut o = RunOverrides {
+            max_steps: None,
+            rtol: self.rtol,
+            atol: self.atol,
+        };
+        o.max_steps = match self.max_steps.trim() {
+            "patch" => None,
+            "auto" => Some(step_budget(&o.apply(system.build(&[])?)?, AUTO_BUDGET)?),
             n => match n.parse::<u64>() {
-                Ok(v) if v > 0 => Ok(Some(v)),
-                _ => Err(Failure::Input(format!(
-                    "--max-steps `{n}` is not a positive whole number, `auto` or `patch`"
-                ))),
+                Ok(v) if v > 0 => Some(v),
+                _ => {
+                    return Err(Failure::Input(format!(
+                        "--max-steps `{n}` is not a positive whole number, `auto` or `patch`"
+                    )))
+                }
             },
-        }
+        };
+        Ok(o)
     }
 
     fn label(&self) -> String {
@@ -450,7 +467,7 @@ pub(super) fn stability(a: &StabilityArgs) -> Result<ExitCode, Failure> {
             hi,
             tol: a.tol,
             max_iter: 60,
-            max_steps: a.system.budget(&system)?,
+            run: a.system.overrides(&system)?,
         };
         let t0 = Instant::now();
         let b = border_search(&system, &[], &spec, &probe)?;
@@ -651,7 +668,7 @@ pub(super) fn sweep(a: &SweepArgs) -> Result<ExitCode, Failure> {
         .as_deref()
         .map(|l| l.split(',').map(|s| s.trim().to_string()).collect())
         .unwrap_or_default();
-    let max_steps = a.system.budget(&system)?;
+    let run = a.system.overrides(&system)?;
     let border = match &a.border {
         Some(b) => {
             let (lo, hi) = pair(a.bracket.as_deref().unwrap_or(""), "--bracket")?;
@@ -661,7 +678,7 @@ pub(super) fn sweep(a: &SweepArgs) -> Result<ExitCode, Failure> {
                 hi,
                 tol: a.tol,
                 max_iter: 60,
-                max_steps,
+                run,
             })
         }
         None => None,
@@ -698,7 +715,7 @@ pub(super) fn sweep(a: &SweepArgs) -> Result<ExitCode, Failure> {
             metrics: metrics.clone(),
             probe: probe.clone(),
             border: border.clone(),
-            max_steps,
+            run,
         })
         .collect();
     let total = (values.len() * specs.len()) as u64;
