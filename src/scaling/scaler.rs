@@ -189,6 +189,31 @@ pub(crate) fn build(
     })
 }
 
+/// `p` (in (0, 1]) as a pot sets it, to 4 decimals; refused when it rounds
+/// to 0 or moves by more than [`POT_REL_LIMIT`].
+fn pot_setting(p: f64) -> Result<f64, Problem> {
+    let set = round_pot(p);
+    if set == 0.0 {
+        return Err(Problem::BelowResolution(p));
+    }
+    if (set - p).abs() / p > POT_REL_LIMIT {
+        return Err(Problem::Imprecise {
+            exact: p,
+            setting: set,
+        });
+    }
+    Ok(set)
+}
+
+/// The words a pot's note gives a negative factor.
+fn from_inverter(k: f64) -> &'static str {
+    if k < 0.0 {
+        "from the inverter, "
+    } else {
+        ""
+    }
+}
+
 fn round_pot(p: f64) -> f64 {
     (p / POT_RESOLUTION).round() * POT_RESOLUTION
 }
@@ -766,6 +791,47 @@ impl<'a> Scaler<'a> {
         id
     }
 
+    /// `src`, or for a negative factor its shared inverter (noted in `r`).
+    fn signed_source(&mut self, src: &str, negative: bool, r: &mut Realisation) -> String {
+        if negative {
+            let n = self.neg(src);
+            r.inverter = Some(n.clone());
+            n
+        } else {
+            src.to_string()
+        }
+    }
+
+    /// A pot set to `set` (for the exact `exact`) on `from`, placed before
+    /// element `owner`; `r` takes it as its pot and its signal.
+    #[allow(clippy::too_many_arguments)]
+    fn push_pot(
+        &mut self,
+        owner: usize,
+        base: String,
+        from: String,
+        exact: f64,
+        set: f64,
+        note: String,
+        r: &mut Realisation,
+    ) {
+        let id = self.unique(base);
+        self.before[owner].push((
+            id.clone(),
+            Element::Pot {
+                input: from,
+                setting: set,
+                note: Some(note),
+            },
+        ));
+        r.pot = Some(PotSetting {
+            id: id.clone(),
+            exact,
+            setting: set,
+        });
+        r.signal = id;
+    }
+
     /// Realise factor `exact` on scaled signal `src` as an input of a
     /// summing junction: inverter if negative, pot, gain 1 or 10.
     fn junction_input(
@@ -805,53 +871,21 @@ impl<'a> Scaler<'a> {
         } else {
             return Err(Problem::TooLarge(m));
         };
-        let mut set = 1.0;
-        if let Some(p) = pot {
-            set = round_pot(p);
-            if set == 0.0 {
-                return Err(Problem::BelowResolution(p));
-            }
-            if (set - p).abs() / p > POT_REL_LIMIT {
-                return Err(Problem::Imprecise {
-                    exact: p,
-                    setting: set,
-                });
-            }
-        }
-        let from = if exact < 0.0 {
-            let n = self.neg(src);
-            r.inverter = Some(n.clone());
-            n
-        } else {
-            src.to_string()
+        let set = match pot {
+            Some(p) => pot_setting(p)?,
+            None => 1.0,
         };
+        let from = self.signed_source(src, exact < 0.0, &mut r);
         r.signal = from.clone();
         if let Some(p) = pot.filter(|_| set != 1.0) {
-            let id = self.unique(pot_id);
-            self.before[owner].push((
-                id.clone(),
-                Element::Pot {
-                    input: from,
-                    setting: set,
-                    note: Some(format!(
-                        "{note} = {}: {}pot {} × gain {}",
-                        num(exact),
-                        if exact < 0.0 {
-                            "from the inverter, "
-                        } else {
-                            ""
-                        },
-                        num(set),
-                        num(gain)
-                    )),
-                },
-            ));
-            r.pot = Some(PotSetting {
-                id: id.clone(),
-                exact: p,
-                setting: set,
-            });
-            r.signal = id;
+            let why = format!(
+                "{note} = {}: {}pot {} × gain {}",
+                num(exact),
+                from_inverter(exact),
+                num(set),
+                num(gain)
+            );
+            self.push_pot(owner, pot_id, from, p, set, why, &mut r);
         }
         r.gain = gain;
         r.value = exact.signum() * set * gain;
@@ -900,57 +934,20 @@ impl<'a> Scaler<'a> {
             return Ok(r);
         }
         if near(m, 1.0) {
-            if k < 0.0 {
-                let n = self.neg(src);
-                r.inverter = Some(n.clone());
-                r.signal = n;
-            }
+            r.signal = self.signed_source(src, k < 0.0, &mut r);
             r.value = k.signum();
             return Ok(r);
         }
         if m < 1.0 {
-            let set = round_pot(m);
-            if set == 0.0 {
-                return Err(Problem::BelowResolution(m));
-            }
-            if (set - m).abs() / m > POT_REL_LIMIT {
-                return Err(Problem::Imprecise {
-                    exact: m,
-                    setting: set,
-                });
-            }
-            let from = if k < 0.0 {
-                let n = self.neg(src);
-                r.inverter = Some(n.clone());
-                n
-            } else {
-                src.to_string()
-            };
+            let set = pot_setting(m)?;
+            let from = self.signed_source(src, k < 0.0, &mut r);
             r.value = k.signum() * set;
             if set == 1.0 {
                 r.signal = from;
                 return Ok(r);
             }
-            let id = self.unique(base);
-            self.before[owner].push((
-                id.clone(),
-                Element::Pot {
-                    input: from,
-                    setting: set,
-                    note: Some(format!(
-                        "{note} = {}: {}pot {}",
-                        num(k),
-                        if k < 0.0 { "from the inverter, " } else { "" },
-                        num(set)
-                    )),
-                },
-            ));
-            r.pot = Some(PotSetting {
-                id: id.clone(),
-                exact: m,
-                setting: set,
-            });
-            r.signal = id;
+            let why = format!("{note} = {}: {}pot {}", num(k), from_inverter(k), num(set));
+            self.push_pot(owner, base, from, m, set, why, &mut r);
             return Ok(r);
         }
         if m > MAX_FACTOR {
