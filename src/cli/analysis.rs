@@ -143,11 +143,10 @@ impl SystemArgs {
     }
 }
 
-/// Arguments of `anacomp stability`.
+/// The operating point to linearise about (`stability`; `sweep`'s maxre
+/// and stable metrics).
 #[derive(Debug, Args)]
-pub(super) struct StabilityArgs {
-    #[command(flatten)]
-    system: SystemArgs,
+pub(super) struct PointArgs {
     /// Linearise about the state at this computer time of a run (default:
     /// the run's end).
     #[arg(long, value_name = "SECONDS")]
@@ -161,12 +160,15 @@ pub(super) struct StabilityArgs {
     /// `Z` for the copying system's steady motion).
     #[arg(long, value_name = "ID,...", requires = "steady")]
     hold: Option<String>,
-    /// Floquet multipliers over one period from the operating point, in
-    /// computer seconds; with --copying and no value, 2π/ωf.
-    #[arg(long, value_name = "PERIOD", num_args = 0..=1, default_missing_value = "auto")]
-    floquet: Option<String>,
-    /// Find the stability border by simulation: bisect this parameter
-    /// (`ID.FIELD`, or a copying parameter name) over `--bracket`.
+}
+
+/// How a transient's growth is measured, and the border searched
+/// (`stability --border`; `sweep`'s decrement, border and border-de).
+#[derive(Debug, Args)]
+pub(super) struct GrowthArgs {
+    /// The stability border by simulation: bisect this parameter (`ID.FIELD`,
+    /// or a copying parameter name) over `--bracket` (in a sweep, at each
+    /// value, for the metrics border and border-de).
     #[arg(long, value_name = "PARAM", requires = "bracket")]
     border: Option<String>,
     /// The border search's bracket `LO:HI` (the decrement must change sign).
@@ -187,6 +189,61 @@ pub(super) struct StabilityArgs {
     /// of the difference from the undisturbed run (a forced ripple cancels).
     #[arg(long, value_name = "STATE:SIZE@TIME")]
     kick: Option<String>,
+}
+
+impl GrowthArgs {
+    /// The probe of `patch` (`at`: the linearisation time, problem seconds).
+    fn probe(
+        &self,
+        at: Option<f64>,
+        patch: &crate::patch::Patch,
+        copying: bool,
+    ) -> Result<Probe, Failure> {
+        let mut p = probe(
+            self.signal.as_deref(),
+            self.window.as_deref(),
+            at,
+            patch,
+            copying,
+        )?;
+        p.kick = self.kick.as_deref().map(parse_kick).transpose()?;
+        Ok(p)
+    }
+
+    /// The border search `--border` asks for, if it does.
+    fn border_spec(
+        &self,
+        system: &System,
+        run: RunOverrides,
+    ) -> Result<Option<BorderSpec>, Failure> {
+        let Some(name) = &self.border else {
+            return Ok(None);
+        };
+        let (lo, hi) = pair(self.bracket.as_deref().unwrap_or(""), "--bracket")?;
+        Ok(Some(BorderSpec {
+            param: Param::parse(system, name)?,
+            lo,
+            hi,
+            tol: self.tol,
+            max_iter: 60,
+            run,
+        }))
+    }
+}
+
+/// Arguments of `anacomp stability`.
+#[derive(Debug, Args)]
+pub(super) struct StabilityArgs {
+    #[command(flatten)]
+    system: SystemArgs,
+    #[command(flatten)]
+    point: PointArgs,
+    /// Floquet multipliers over one period from the operating point, in
+    /// computer seconds; with --copying and no value, 2π/ωf.
+    #[arg(long, value_name = "PERIOD", num_args = 0..=1, default_missing_value = "auto")]
+    floquet: Option<String>,
+    #[command(flatten)]
+    growth: GrowthArgs,
     /// Exit 1 unless the verdict is stable.
     #[arg(long)]
     fail_on_unstable: bool,
@@ -397,12 +454,12 @@ pub(super) fn stability(a: &StabilityArgs) -> Result<ExitCode, Failure> {
     let (system, params) = a.system.system()?;
     let (patch, prog, plan) = compiled(&system)?;
     let end = plan.settings.duration;
-    let op = match a.at {
+    let op = match a.point.at {
         Some(t) => state_at(&prog, &plan, t)?,
         None => state_at(&prog, &plan, end)?,
     };
-    let op = if a.steady {
-        let hold = held(&prog, a.hold.as_deref())?;
+    let op = if a.point.steady {
+        let hold = held(&prog, a.point.hold.as_deref())?;
         steady_state(&prog, &op, &hold)?
     } else {
         op
@@ -450,25 +507,16 @@ pub(super) fn stability(a: &StabilityArgs) -> Result<ExitCode, Failure> {
         let f = monodromy(&prog, &op, period, &FloquetOptions::default())?;
         print_floquet(&f, t0.elapsed().as_secs_f64());
     }
-    if let Some(name) = &a.border {
-        let (lo, hi) = pair(a.bracket.as_deref().unwrap_or(""), "--bracket")?;
-        let param = Param::parse(&system, name)?;
-        let mut probe = probe(
-            a.signal.as_deref(),
-            a.window.as_deref(),
-            None,
-            &patch,
-            params.is_some(),
-        )?;
-        probe.kick = a.kick.as_deref().map(parse_kick).transpose()?;
-        let spec = BorderSpec {
-            param: param.clone(),
-            lo,
-            hi,
-            tol: a.tol,
-            max_iter: 60,
-            run: a.system.overrides(&system)?,
-        };
+    // the automatic step budget costs a run: only for a border search
+    let border = match a.growth.border {
+        Some(_) => a
+            .growth
+            .border_spec(&system, a.system.overrides(&system)?)?,
+        None => None,
+    };
+    if let Some(spec) = border {
+        let param = spec.param.clone();
+        let probe = a.growth.probe(None, &patch, params.is_some())?;
         let t0 = Instant::now();
         let b = border_search(&system, &[], &spec, &probe)?;
         println!();
@@ -596,39 +644,10 @@ pub(super) struct SweepArgs {
     /// decrement, border, border-de.
     #[arg(long, default_value = "de")]
     metrics: String,
-    /// Computer time of the linearisation for maxre and stable (default:
-    /// the run's end).
-    #[arg(long, value_name = "SECONDS")]
-    at: Option<f64>,
-    /// For maxre and stable: linearise about a steady state found by Newton
-    /// from the state at `--at`.
-    #[arg(long)]
-    steady: bool,
-    /// With --steady: integrators held (comma-separated ids; `Z` for the
-    /// copying system's steady motion).
-    #[arg(long, value_name = "ID,...", requires = "steady")]
-    hold: Option<String>,
-    /// The trace whose peaks give the decrement (default `e` for --copying,
-    /// else the first trace).
-    #[arg(long, value_name = "LABEL")]
-    signal: Option<String>,
-    /// The decrement's window, problem seconds `FROM:TO`.
-    #[arg(long, value_name = "FROM:TO")]
-    window: Option<String>,
-    /// Measure the transient of a kick: `STATE:SIZE@TIME` displaces integrator
-    /// STATE by SIZE (its units) at problem time TIME; the decrement is that
-    /// of the difference from the undisturbed run (a forced ripple cancels).
-    #[arg(long, value_name = "STATE:SIZE@TIME")]
-    kick: Option<String>,
-    /// For border and border-de: the parameter bisected at each value.
-    #[arg(long, value_name = "PARAM", requires = "bracket")]
-    border: Option<String>,
-    /// The border's bracket `LO:HI`.
-    #[arg(long, value_name = "LO:HI")]
-    bracket: Option<String>,
-    /// Width of the border's final bracket.
-    #[arg(long, default_value_t = 1e-3)]
-    tol: f64,
+    #[command(flatten)]
+    point: PointArgs,
+    #[command(flatten)]
+    growth: GrowthArgs,
     /// Write the rows as CSV.
     #[arg(long, value_name = "FILE")]
     csv: Option<PathBuf>,
@@ -654,35 +673,20 @@ pub(super) fn sweep(a: &SweepArgs) -> Result<ExitCode, Failure> {
         .map(|m| Metric::parse(m.trim()))
         .collect::<Result<_, _>>()?;
     let base = system.build(&[])?;
-    let mut probe = probe(
-        a.signal.as_deref(),
-        a.window.as_deref(),
-        a.at.map(|t| t / base_ts(&base.patch)),
+    let mut probe = a.growth.probe(
+        a.point.at.map(|t| t / base_ts(&base.patch)),
         &base.patch,
         params.is_some(),
     )?;
-    probe.steady = a.steady;
-    probe.kick = a.kick.as_deref().map(parse_kick).transpose()?;
+    probe.steady = a.point.steady;
     probe.hold = a
+        .point
         .hold
         .as_deref()
         .map(|l| l.split(',').map(|s| s.trim().to_string()).collect())
         .unwrap_or_default();
     let run = a.system.overrides(&system)?;
-    let border = match &a.border {
-        Some(b) => {
-            let (lo, hi) = pair(a.bracket.as_deref().unwrap_or(""), "--bracket")?;
-            Some(BorderSpec {
-                param: Param::parse(&system, b)?,
-                lo,
-                hi,
-                tol: a.tol,
-                max_iter: 60,
-                run,
-            })
-        }
-        None => None,
-    };
+    let border = a.growth.border_spec(&system, run)?;
     if metrics
         .iter()
         .any(|m| matches!(m, Metric::Border | Metric::BorderDeltaE))
@@ -823,7 +827,8 @@ fn figure(
             .enumerate()
             .map(|(k, m)| Panel {
                 y_label: if matches!(m, Metric::Border) {
-                    a.border
+                    a.growth
+                        .border
                         .as_deref()
                         .map(|b| format!("{b} at the border"))
                         .unwrap_or_else(|| m.label().into())
