@@ -528,6 +528,16 @@ fn damped_sheet(body: &str) -> (tempfile::TempDir, PathBuf) {
 }
 
 /// Scale and return the problems as `(line, element, message)`.
+/// The one problem of a refused sheet: its line, element and message
+/// (the message must contain `text`).
+#[track_caller]
+fn assert_one_problem(body: &str, line: usize, element: Option<&str>, text: &str) {
+    let p = problems(body);
+    assert_eq!(p.len(), 1, "{p:?}");
+    assert_eq!((p[0].0, p[0].1.as_deref()), (line, element), "{p:?}");
+    assert!(p[0].2.contains(text), "no `{text}` in {}", p[0].2);
+}
+
 fn problems(body: &str) -> Vec<(usize, Option<String>, String)> {
     let (_d, path) = damped_sheet(body);
     let e = scale_file(&path).expect_err("the sheet should be refused");
@@ -593,11 +603,7 @@ fn unknown_id_is_reported_at_its_line() {
         "        \"I2\": (variable: \"x\", unit: \"m\", max: 1.0),\n",
         "        \"I2\": (variable: \"x\", unit: \"m\", max: 1.0),\n        \"Q\": (variable: \"q\", max: 1.0),\n",
     );
-    let p = problems(&body);
-    assert_eq!(p.len(), 1);
-    assert_eq!(p[0].0, 8);
-    assert_eq!(p[0].1.as_deref(), Some("Q"));
-    assert!(p[0].2.contains("unknown element `Q`"));
+    assert_one_problem(&body, 8, Some("Q"), "unknown element `Q`");
 }
 
 #[test]
@@ -606,11 +612,7 @@ fn missing_maximum_is_reported_at_maxima() {
         "        \"I2\": (variable: \"x\", unit: \"m\", max: 1.0),\n",
         "",
     );
-    let p = problems(&body);
-    assert_eq!(p.len(), 1);
-    assert_eq!(p[0].0, 5);
-    assert_eq!(p[0].1.as_deref(), Some("I2"));
-    assert!(p[0].2.contains("no maximum for `I2`"));
+    assert_one_problem(&body, 5, Some("I2"), "no maximum for `I2`");
 }
 
 #[test]
@@ -666,10 +668,8 @@ fn coefficient_below_pot_resolution_is_reported() {
 
 #[test]
 fn initial_condition_beyond_its_maximum_is_reported() {
-    let p = problems(&GOOD.replace("max: 1.0", "max: 0.5"));
-    assert_eq!(p.len(), 1);
-    assert_eq!((p[0].0, p[0].1.as_deref()), (7, Some("I2")));
-    assert!(p[0].2.contains("initial condition"));
+    let body = GOOD.replace("max: 1.0", "max: 0.5");
+    assert_one_problem(&body, 7, Some("I2"), "initial condition");
 }
 
 #[test]
