@@ -4,7 +4,7 @@
 //! runs that cannot go on stop with an error naming the element.
 
 mod common;
-use anacomp::exec::{EventKind, Record, RunError, Stats};
+use anacomp::exec::{Control, EventKind, Executor, Record, Resume, RunError, RunPlan, Stats};
 use anacomp::patch::{Element, Mode, ModeChange, Patch};
 use common::*;
 use std::f64::consts::PI;
@@ -327,6 +327,150 @@ fn hold_freezes_op_resumes_ic_resets() {
             .map(|e| e.t)
             .collect();
         assert_eq!(modes, [2.0, 3.0, 5.0, 6.0], "{m:?}");
+    }
+}
+
+/// The states of the sample at computer time `at` of a run of `p` (the run
+/// stopped there), and the program.
+fn states_at(p: &Patch, at: f64) -> (anacomp::compile::Program, Vec<f64>) {
+    let prog = anacomp::compile::compile(p).unwrap();
+    let plan = RunPlan::from_patch(p, &prog).unwrap();
+    let mut states = Vec::new();
+    Executor::new(&prog, &plan)
+        .unwrap()
+        .run(&mut |s| {
+            if s.t >= at {
+                states = s.states.to_vec();
+                return Control::Stop;
+            }
+            Control::Continue
+        })
+        .unwrap();
+    (prog, states)
+}
+
+#[test]
+fn a_resumed_run_continues_the_uninterrupted_one() {
+    let p = load("damped_oscillator.ron");
+    for (m, tol) in [(rk4(0.001), 0.0), (dp(1e-10, 1e-12), 1e-9)] {
+        let p = with_method(p.clone(), m.clone());
+        let whole = run(&p);
+        let (prog, states) = states_at(&p, 3.0);
+        assert_eq!(states.len(), 2);
+        let plan = RunPlan::from_patch(&p, &prog).unwrap();
+        let from = Resume::carry(&prog, 3.0, 0, &states, &prog);
+        assert!(from.states.iter().all(Option::is_some));
+        let rest = Executor::new(&prog, &plan)
+            .unwrap()
+            .resume(&from, &mut |_| Control::Continue)
+            .unwrap();
+        // the first sample is the resume time itself, then the record times
+        assert_eq!(rest.times[0], 3.0);
+        let k0 = whole.times.iter().position(|&t| t == 3.0).unwrap();
+        assert_eq!(rest.times.len(), whole.times.len() - k0, "{m:?}");
+        for (i, &t) in rest.times.iter().enumerate() {
+            assert!((t - whole.times[k0 + i]).abs() < 1e-12, "{m:?}: {t}");
+            for (a, b) in rest.traces.iter().zip(&whole.traces) {
+                let d = (a.values[i] - b.values[k0 + i]).abs();
+                assert!(d <= tol, "{m:?} {} at t = {t}: off by {d:e}", a.label);
+            }
+        }
+    }
+}
+
+#[test]
+fn resume_carries_states_by_id_and_new_integrators_start_from_ic() {
+    let old = unit_sine(
+        "",
+        r#"(label: "s", signal: "S")"#,
+        "method: Rk4(step: 0.001), duration: 4.0, record_interval: 0.01",
+    );
+    let (old_prog, states) = states_at(&old, 1.0);
+    // the edited patch: a new integrator Q (IC −0.5 from a pot) ahead of
+    // the old ones in file order, and a trace of each
+    let new = unit_sine(
+        r#""Q": Integrator(inputs: [(from: "+REF")], ic: "PQ"),
+        "PQ": Pot(input: "-REF", setting: 0.5),"#,
+        r#"(label: "s", signal: "S"), (label: "c", signal: "C"), (label: "q", signal: "Q")"#,
+        "method: Rk4(step: 0.001), duration: 4.0, record_interval: 0.01",
+    );
+    let prog = anacomp::compile::compile(&new).unwrap();
+    let from = Resume::carry(&old_prog, 1.0, 0, &states, &prog);
+    let by_name = |name: &str| {
+        let i = prog
+            .integrators
+            .iter()
+            .position(|g| prog.names[g.out as usize] == name)
+            .unwrap();
+        from.states[i]
+    };
+    assert_eq!(by_name("S"), Some(states[1]));
+    assert_eq!(by_name("C"), Some(states[0]));
+    assert_eq!(by_name("Q"), None);
+    let plan = RunPlan::from_patch(&new, &prog).unwrap();
+    let r = Executor::new(&prog, &plan)
+        .unwrap()
+        .resume(&from, &mut |_| Control::Continue)
+        .unwrap();
+    let (s, c, q) = (values(&r, "s"), values(&r, "c"), values(&r, "q"));
+    // continuous at the edit: S and C are where the old run left them
+    assert_eq!((s[0], c[0]), (states[1], states[0]));
+    assert!((s[0] - 1.0f64.sin()).abs() < 1e-11);
+    // and the run goes on from there on problem time t, not from 0
+    let last = r.times.len() - 1;
+    assert_eq!(r.times[last], 4.0);
+    assert!((s[last] - 4.0f64.sin()).abs() < 1e-10, "{}", s[last]);
+    // the new integrator starts from its IC, −(−0.5), at the resume time:
+    // Q = 0.5 − (t − 1)
+    assert_eq!(q[0], 0.5);
+    assert!((q[last] + 2.5).abs() < 1e-12, "{}", q[last]);
+}
+
+#[test]
+fn resume_follows_the_schedule_in_force() {
+    let mut p = unit_sine(
+        "",
+        r#"(label: "s", signal: "S")"#,
+        "method: Rk4(step: 0.001), duration: 4.0, record_interval: 0.01",
+    );
+    p.run.schedule = vec![ModeChange {
+        at: 0.5,
+        mode: Mode::Hold,
+    }];
+    let (prog, states) = states_at(&p, 1.0);
+    let plan = RunPlan::from_patch(&p, &prog).unwrap();
+    let from = Resume::carry(&prog, 1.0, 0, &states, &prog);
+    let r = Executor::new(&prog, &plan)
+        .unwrap()
+        .resume(&from, &mut |_| Control::Continue)
+        .unwrap();
+    // held since t = 0.5: the carried output stays
+    let s = values(&r, "s");
+    assert!(s.iter().all(|&v| v == states[1]));
+    assert!((states[1] - 0.5f64.sin()).abs() < 1e-11);
+    // a resume outside the run, or with the wrong state count, is refused
+    for bad in [
+        Resume {
+            t: 5.0,
+            ..from.clone()
+        },
+        Resume {
+            t: f64::NAN,
+            ..from.clone()
+        },
+        Resume {
+            rep: 1,
+            ..from.clone()
+        },
+        Resume {
+            states: vec![None],
+            ..from.clone()
+        },
+    ] {
+        let e = Executor::new(&prog, &plan)
+            .unwrap()
+            .resume(&bad, &mut |_| Control::Continue);
+        assert!(matches!(e, Err(RunError::Settings(_))), "{bad:?}: {e:?}");
     }
 }
 

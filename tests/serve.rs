@@ -100,51 +100,100 @@ fn json(body: &str) -> Value {
     serde_json::from_str(body).unwrap_or_else(|e| panic!("{e}: {body}"))
 }
 
-/// Read server-sent events until `want(name, data)` says so; panics after
-/// [`TIMEOUT`] with the events seen.
-fn events_until(
-    addr: SocketAddr,
-    mut want: impl FnMut(&str, &Value) -> bool,
-) -> Vec<(String, Value)> {
-    let mut s = connect(addr);
-    write!(
-        s,
-        "GET /api/events HTTP/1.1\r\nHost: {addr}\r\nAccept: text/event-stream\r\n\r\n"
-    )
-    .unwrap();
-    let mut r = BufReader::new(s);
-    let start = Instant::now();
-    let mut line = String::new();
-    r.read_line(&mut line).unwrap();
-    assert!(line.starts_with("HTTP/1.1 200"), "{line}");
-    let mut seen = Vec::new();
-    let mut name = String::new();
-    let mut content_type = false;
-    while start.elapsed() < TIMEOUT {
-        line.clear();
-        if r.read_line(&mut line).unwrap() == 0 {
-            break;
-        }
-        let l = line.trim_end();
-        if l.eq_ignore_ascii_case("content-type: text/event-stream") {
-            content_type = true;
-        } else if let Some(n) = l.strip_prefix("event: ") {
-            name = n.to_string();
-        } else if let Some(d) = l.strip_prefix("data: ") {
-            let v = json(d);
-            let done = want(&name, &v);
-            seen.push((name.clone(), v));
-            if done {
-                assert!(content_type, "no text/event-stream content type");
-                return seen;
-            }
+/// An open event stream.
+struct Events {
+    r: BufReader<TcpStream>,
+    content_type: bool,
+}
+
+impl Events {
+    fn open(addr: SocketAddr) -> Events {
+        let mut s = connect(addr);
+        write!(
+            s,
+            "GET /api/events HTTP/1.1\r\nHost: {addr}\r\nAccept: text/event-stream\r\n\r\n"
+        )
+        .unwrap();
+        let mut r = BufReader::new(s);
+        let mut line = String::new();
+        r.read_line(&mut line).unwrap();
+        assert!(line.starts_with("HTTP/1.1 200"), "{line}");
+        Events {
+            r,
+            content_type: false,
         }
     }
-    panic!(
-        "the awaited event did not come within {TIMEOUT:?}; saw {} events, last {:?}",
-        seen.len(),
-        seen.last()
-    );
+
+    /// Read events until `want(name, data)` says so; panics after
+    /// [`TIMEOUT`] with the events seen.
+    fn until(&mut self, mut want: impl FnMut(&str, &Value) -> bool) -> Vec<(String, Value)> {
+        let start = Instant::now();
+        let mut line = String::new();
+        let mut seen = Vec::new();
+        let mut name = String::new();
+        while start.elapsed() < TIMEOUT {
+            line.clear();
+            if self.r.read_line(&mut line).unwrap() == 0 {
+                break;
+            }
+            let l = line.trim_end();
+            if l.eq_ignore_ascii_case("content-type: text/event-stream") {
+                self.content_type = true;
+            } else if let Some(n) = l.strip_prefix("event: ") {
+                name = n.to_string();
+            } else if let Some(d) = l.strip_prefix("data: ") {
+                let v = json(d);
+                let done = want(&name, &v);
+                seen.push((name.clone(), v));
+                if done {
+                    assert!(self.content_type, "no text/event-stream content type");
+                    return seen;
+                }
+            }
+        }
+        panic!(
+            "the awaited event did not come within {TIMEOUT:?}; saw {} events, last {:?}",
+            seen.len(),
+            seen.last()
+        );
+    }
+}
+
+/// Read server-sent events on a new stream until `want(name, data)` says
+/// so; panics after [`TIMEOUT`] with the events seen.
+fn events_until(addr: SocketAddr, want: impl FnMut(&str, &Value) -> bool) -> Vec<(String, Value)> {
+    Events::open(addr).until(want)
+}
+
+/// The samples `(t, x, v)` of the frames among `seen`.
+fn samples(seen: &[(String, Value)]) -> Vec<(f64, f64, f64)> {
+    let mut out = Vec::new();
+    for (n, v) in seen {
+        if n != "frame" {
+            continue;
+        }
+        let col = |i: usize| v["values"][i].as_array().unwrap().clone();
+        let (x, w) = (col(0), col(1));
+        for (k, t) in v["t"].as_array().unwrap().iter().enumerate() {
+            out.push((
+                t.as_f64().unwrap(),
+                x[k].as_f64().unwrap(),
+                w[k].as_f64().unwrap(),
+            ));
+        }
+    }
+    out
+}
+
+fn frame_after(t0: f64) -> impl FnMut(&str, &Value) -> bool {
+    move |n, v| {
+        n == "frame"
+            && v["t"]
+                .as_array()
+                .and_then(|a| a.last())
+                .and_then(Value::as_f64)
+                .is_some_and(|t| t > t0)
+    }
 }
 
 /// The value of trace 0 (x, the position, in volts) at t = 0 of a frame.
@@ -246,22 +295,105 @@ fn events_stream_the_ic_then_the_run() {
 }
 
 #[test]
-fn a_pot_change_restarts_the_run_with_the_new_setting() {
+fn an_edit_takes_effect_on_the_running_machine() {
     let f = Fixture::new();
-    assert_eq!(f.post("/api/control", r#"{"mode": "op"}"#).0, 200);
+    // 10 s of computer time at speed 2: 5 s of wall time
+    assert_eq!(
+        f.post("/api/control", r#"{"mode": "op", "speed": 2}"#).0,
+        200
+    );
+    let mut ev = Events::open(f.addr());
+    let mut seen = ev.until(frame_after(0.5));
+    let run = seen.last().unwrap().1["run"].clone();
+    let (code, body) = f.post(
+        "/api/set",
+        r#"{"id": "P_DAMP", "field": "setting", "value": 0.1}"#,
+    );
+    assert_eq!(code, 200, "{body}");
+    assert_eq!(json(&body)["dirty"], true);
+    let edited_at = samples(&seen).last().unwrap().0;
+    let mut after = ev.until(|n, v| n == "status" && v["version"] == 1);
+    let t = after.last().unwrap().1["t"].as_f64().unwrap();
+    after.extend(ev.until(frame_after(t + 0.5)));
+    // one run throughout: computer time only goes on, never back to 0
+    assert!(after.iter().all(|(_, v)| v["run"] == run), "{after:?}");
+    seen.extend(after);
+    let s = samples(&seen);
+    assert!(s.windows(2).all(|w| w[1].0 >= w[0].0), "time went back");
+    // the edit is one repeated sample time: the old patch's last sample and
+    // the new one's first, with the integrators' outputs (both traces)
+    // carried over exactly
+    let repeats: Vec<_> = s.windows(2).filter(|w| w[1].0 == w[0].0).collect();
+    assert_eq!(repeats.len(), 1, "{repeats:?}");
+    let (a, b) = (repeats[0][0], repeats[0][1]);
+    assert!(a.0 >= edited_at, "{a:?} before the edit at {edited_at}");
+    assert_eq!((a.1, a.2), (b.1, b.2));
+    // and the run goes on with the new damping
+    let v = json(&f.get("/api/patch").1);
+    assert_eq!(v["patch"]["elements"]["P_DAMP"]["Pot"]["setting"], 0.1);
+    // the file is untouched until Save
+    assert_eq!(std::fs::read_to_string(&f.file).unwrap(), PATCH);
+}
+
+#[test]
+fn an_edit_in_hold_stays_held_and_an_ic_edit_waits_for_ic() {
+    let f = Fixture::new();
+    assert_eq!(
+        f.post("/api/control", r#"{"mode": "op", "speed": 2}"#).0,
+        200
+    );
+    events_until(f.addr(), frame_after(0.3));
+    assert_eq!(f.post("/api/control", r#"{"mode": "hold"}"#).0, 200);
+    let seen = events_until(f.addr(), |n, v| n == "status" && v["mode"] == "hold");
+    let held = seen.last().unwrap().1.clone();
+    let t1 = held["t"].as_f64().unwrap();
+    let mut ev = Events::open(f.addr());
+    // the IC pot: the running machine keeps its state
     let (code, body) = f.post(
         "/api/set",
         r#"{"id": "P_X0", "field": "setting", "value": 0.5}"#,
     );
     assert_eq!(code, 200, "{body}");
-    assert_eq!(json(&body)["dirty"], true);
-    // the next run starts from X(0) = 10 V · 0.5
+    // the run thread has it, still held at the same time in the same run
+    let seen = ev.until(|n, v| n == "status" && v["version"] == 1);
+    let (_, st) = seen.last().unwrap();
+    assert_eq!((&st["mode"], st["t"].as_f64()), (&held["mode"], Some(t1)));
+    assert_eq!(st["run"], held["run"]);
+    // and stays so: computer time stands still
+    std::thread::sleep(Duration::from_millis(400));
+    let s = events_until(f.addr(), |n, v| n == "status" && v["mode"] == "hold");
+    let (_, st) = s.last().unwrap();
+    assert_eq!((st["t"].as_f64(), &st["run"]), (Some(t1), &held["run"]));
+    // OP goes on from there, not from 0
+    assert_eq!(f.post("/api/control", r#"{"mode": "op"}"#).0, 200);
+    let seen = events_until(f.addr(), frame_after(t1 + 0.2));
+    assert!(samples(&seen).iter().all(|s| s.0 >= t1), "restarted");
+    // only IC applies the new initial condition: X(0) = 10 V · 0.5
+    assert_eq!(f.post("/api/control", r#"{"mode": "ic"}"#).0, 200);
     events_until(f.addr(), |n, v| x_at_start(n, v) == Some(5.0));
-    let v = json(&f.get("/api/patch").1);
-    assert_eq!(v["patch"]["elements"]["P_X0"]["Pot"]["setting"], 0.5);
-    assert_eq!(v["dirty"], true);
-    // the file is untouched until Save
-    assert_eq!(std::fs::read_to_string(&f.file).unwrap(), PATCH);
+}
+
+#[test]
+fn an_edit_after_the_end_shows_the_end_with_the_new_patch() {
+    let f = Fixture::new();
+    assert_eq!(
+        f.post("/api/control", r#"{"mode": "op", "speed": 1000}"#).0,
+        200
+    );
+    let seen = events_until(f.addr(), |n, v| n == "status" && v["done"] == true);
+    let end = seen.last().unwrap().1.clone();
+    assert_eq!(end["t"], 10.0);
+    let mut ev = Events::open(f.addr());
+    assert_eq!(
+        f.post(
+            "/api/set",
+            r#"{"id": "P_VEL", "field": "setting", "value": 0.1}"#
+        )
+        .0,
+        200
+    );
+    ev.until(|n, v| n == "frame" && v["t"][0] == 10.0 && v["run"] == end["run"]);
+    ev.until(|n, v| n == "status" && v["done"] == true && v["t"] == 10.0);
 }
 
 #[test]

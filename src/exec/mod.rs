@@ -10,5 +10,5 @@ pub mod run;
 pub mod tableau;
 
 pub use run::{
-    run, static_check, Control, Executor, RunError, RunPlan, Sample, StaticValue, TraceSpec,
+    run, static_check, Control, Executor, Resume, RunError, RunPlan, Sample, StaticValue, TraceSpec,
 };

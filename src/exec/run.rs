@@ -123,6 +123,48 @@ pub struct Sample<'a> {
     /// Overload lamps, one per amplifier in [`Program::amplifiers`] order:
     /// lit while |output| exceeds the reference (scaled patches).
     pub lamps: &'a [bool],
+    /// The integrator outputs (the state), in [`Program::integrators`]
+    /// order: what [`Resume::carry`] takes over to an edited patch.
+    pub states: &'a [f64],
+}
+
+/// Where [`Executor::resume`] continues a run from: a time and the state
+/// carried over from another run (usually of the patch before an edit).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Resume {
+    /// Computer time from the start of repetition `rep`.
+    pub t: f64,
+    /// The repetition to continue.
+    pub rep: u32,
+    /// Per integrator of the program being run ([`Program::integrators`]
+    /// order): the output to continue from, or `None` to start from its
+    /// initial condition.
+    pub states: Vec<Option<f64>>,
+}
+
+impl Resume {
+    /// Carry the integrator outputs `states` of a run of `old` (a
+    /// [`Sample`]'s states, at computer time `t` of repetition `rep`) over to
+    /// `new` by element id: an integrator of `new` that `old` has too
+    /// continues from its output; a new one starts from its IC.
+    pub fn carry(old: &Program, t: f64, rep: u32, states: &[f64], new: &Program) -> Resume {
+        let old_out = |name: &str| {
+            old.integrators
+                .iter()
+                .zip(states)
+                .find(|(g, _)| old.names[g.out as usize] == name)
+                .map(|(_, &v)| v)
+        };
+        Resume {
+            t,
+            rep,
+            states: new
+                .integrators
+                .iter()
+                .map(|g| old_out(&new.names[g.out as usize]))
+                .collect(),
+        }
+    }
 }
 
 /// A recorded trace, compiled: slot and factor.
@@ -376,7 +418,35 @@ impl<'p> Executor<'p> {
     /// # Errors
     /// Divergence, a domain error, a failed implicit solve, step underflow,
     /// chattering, or two simultaneous sliding modes.
-    pub fn run(mut self, observer: &mut dyn FnMut(&Sample) -> Control) -> Result<Record, RunError> {
+    pub fn run(self, observer: &mut dyn FnMut(&Sample) -> Control) -> Result<Record, RunError> {
+        self.run_from(None, observer)
+    }
+
+    /// Continue a run from `from` instead of from IC: the clock starts at
+    /// `from.t` of repetition `from.rep`, each integrator at its carried
+    /// output (or its IC), the switches re-decided from that state, the mode
+    /// schedule in the mode it has at that time (in IC the carried outputs
+    /// give way to the ICs; HOLD holds them). The first sample is at
+    /// `from.t` itself, with this program's outputs there; the record holds
+    /// only what follows. Later repetitions start from IC as usual.
+    ///
+    /// # Errors
+    /// As [`Executor::run`]; and `from` with a time that is not finite or
+    /// not within the repetition, a repetition beyond the run's, or a state
+    /// count other than the program's integrators.
+    pub fn resume(
+        self,
+        from: &Resume,
+        observer: &mut dyn FnMut(&Sample) -> Control,
+    ) -> Result<Record, RunError> {
+        self.run_from(Some(from), observer)
+    }
+
+    fn run_from(
+        mut self,
+        from: Option<&Resume>,
+        observer: &mut dyn FnMut(&Sample) -> Control,
+    ) -> Result<Record, RunError> {
         let settings = self.plan.settings.clone();
         let (reps, period) = match &settings.repetitive {
             Some(r) => (r.count, r.period),
@@ -391,7 +461,26 @@ impl<'p> Executor<'p> {
             .map(|m| (m.at, m.mode))
             .collect();
         schedule.sort_by(|a, b| a.0.total_cmp(&b.0));
-        'reps: for rep in 0..reps {
+        let first = match from {
+            None => 0,
+            Some(r) => {
+                if !(r.t.is_finite() && r.t >= 0.0 && r.t <= end) || r.rep >= reps {
+                    return Err(RunError::Settings(format!(
+                        "cannot resume at t = {} s of repetition {}: the run has {reps} of {end} s",
+                        r.t, r.rep
+                    )));
+                }
+                if r.states.len() != self.prog.n_states() {
+                    return Err(RunError::Settings(format!(
+                        "cannot resume with {} states: the program has {} integrators",
+                        r.states.len(),
+                        self.prog.n_states()
+                    )));
+                }
+                r.rep
+            }
+        };
+        'reps: for rep in first..reps {
             // each repetition runs on its own clock from 0, so repetitions
             // of the same problem are identical to the bit
             self.rep = rep;
@@ -400,14 +489,28 @@ impl<'p> Executor<'p> {
             self.record_origin = 0.0;
             self.next_record = 0;
             self.operate = true;
-            self.reset()?;
-            if rep > 0 {
-                self.push_event(0.0, 0, EventKind::Mode);
-            }
-            self.track_overloads(0.0);
+            let resumed = from.filter(|r| r.rep == rep);
             let mut next_change = 0;
+            if let Some(r) = resumed {
+                next_change = self.resume_at(r, &schedule)?;
+            } else {
+                self.reset()?;
+                if rep > 0 {
+                    self.push_event(0.0, 0, EventKind::Mode);
+                }
+            }
+            self.track_overloads(self.t);
             if self.sample(observer)? == Control::Stop {
                 break 'reps;
+            }
+            if resumed.is_some() {
+                // the next record time strictly after the resume time
+                let ri = settings.record_interval;
+                let mut k = (self.t / ri).floor().max(0.0) as u64;
+                while self.record_time(k) <= self.t + 1e-9 * ri {
+                    k += 1;
+                }
+                self.next_record = k;
             }
             loop {
                 let stop = schedule.get(next_change).map_or(end, |c| c.0.min(end));
@@ -580,6 +683,30 @@ impl<'p> Executor<'p> {
         Ok(())
     }
 
+    /// Put the run at `r` (checked by the caller): reset at `r.t` for the
+    /// ICs, the carried states over them unless the schedule has the
+    /// machine in IC then, the switches re-decided. Returns the index of the
+    /// first schedule entry still to come.
+    fn resume_at(&mut self, r: &Resume, schedule: &[(f64, Mode)]) -> Result<usize, RunError> {
+        self.t = r.t;
+        let next_change = schedule.iter().take_while(|c| c.0 <= r.t).count();
+        let mode = next_change
+            .checked_sub(1)
+            .map_or(Mode::Op, |i| schedule[i].1);
+        self.operate = mode == Mode::Op;
+        self.reset()?;
+        if mode != Mode::Ic {
+            for (x, s) in self.x.iter_mut().zip(&r.states) {
+                if let Some(v) = s {
+                    *x = *v;
+                }
+            }
+            self.init_modes()?;
+            self.after_switch()?;
+        }
+        Ok(next_change)
+    }
+
     /// Set every switch from the signals (comparators at zero by their flow).
     fn init_modes(&mut self) -> Result<(), RunError> {
         let prog = self.prog;
@@ -691,12 +818,15 @@ impl<'p> Executor<'p> {
         for (v, tr) in self.values.iter_mut().zip(&self.plan.traces) {
             *v = sig[tr.slot as usize];
         }
-        self.push_sample(self.t, observer)
+        self.push_sample(self.t, Buf::Cur, observer)
     }
 
+    /// Record the traces' current values as the sample at `t`, the state
+    /// being in buffer `state`.
     fn push_sample(
         &mut self,
         t: f64,
+        state: Buf,
         observer: &mut dyn FnMut(&Sample) -> Control,
     ) -> Result<Control, RunError> {
         let t = self.offset + t;
@@ -711,11 +841,17 @@ impl<'p> Executor<'p> {
         for (lamp, o) in self.lamps.iter_mut().zip(&self.overloads) {
             *lamp = scaled && self.ws.sig[o.slot as usize].abs() > limit;
         }
+        let states = match state {
+            Buf::Cur => &self.x,
+            Buf::New => &self.xn,
+            Buf::Interp => &self.xi,
+        };
         Ok(observer(&Sample {
             t,
             rep: self.rep,
             values: &self.values,
             lamps: &self.lamps,
+            states,
         }))
     }
 
@@ -1156,7 +1292,7 @@ impl<'p> Executor<'p> {
             for (v, spec) in self.values.iter_mut().zip(&self.plan.traces) {
                 *v = sig[spec.slot as usize];
             }
-            if self.push_sample(tr, observer)? == Control::Stop {
+            if self.push_sample(tr, Buf::Cur, observer)? == Control::Stop {
                 return Ok(Control::Stop);
             }
         }
@@ -1183,7 +1319,7 @@ impl<'p> Executor<'p> {
             for (v, spec) in self.values.iter_mut().zip(&self.plan.traces) {
                 *v = self.ws.sig[spec.slot as usize];
             }
-            if self.push_sample(tr, observer)? == Control::Stop {
+            if self.push_sample(tr, Buf::Interp, observer)? == Control::Stop {
                 return Ok(Control::Stop);
             }
         }

@@ -5,12 +5,16 @@
 //! Modes are those of the machine's mode switch: IC (reset: the outputs sit
 //! at their initial conditions), OP (compute) and HOLD (freeze the run where
 //! it is; the wall clock goes on, the computer time does not). A new patch
-//! restarts the run from IC: in OP if the machine was computing or holding,
-//! at rest if it was in IC. State continuity across an edit is not kept.
+//! (an accepted edit) takes effect on the running machine: the run goes on
+//! from the current computer time with every integrator's output carried
+//! over by element id ([`Resume::carry`]; a new integrator starts from its
+//! IC), in the mode it was in: computing in OP, held in HOLD, held at the end
+//! of a run that had ended. Only IC resets. In IC the new patch's initial
+//! conditions are shown.
 
 use super::hub::Hub;
 use crate::compile::Program;
-use crate::exec::{pacer::Pacer, Control, Executor, RunPlan, Sample};
+use crate::exec::{pacer::Pacer, Control, Executor, Resume, RunPlan, Sample};
 use crate::patch::Patch;
 use serde_json::json;
 use std::sync::mpsc::{Receiver, RecvTimeoutError};
@@ -69,7 +73,7 @@ pub enum Command {
     Speed(f64),
     /// Repeat the run when it ends (repetitive operation).
     Repetitive(bool),
-    /// A new patch: restart from IC.
+    /// A new patch: carry on from the current time and state.
     Load(Arc<Loaded>),
     /// End the thread.
     Shutdown,
@@ -86,7 +90,9 @@ pub struct Status {
     pub speed: f64,
     /// Repetitive operation.
     pub repetitive: bool,
-    /// Runs started so far; a frame of a new run clears the scope.
+    /// Runs started so far (from IC, or an edit that changed the traces);
+    /// a frame of a new run clears the scope. An edit that keeps the traces
+    /// continues the run and keeps its number.
     pub run: u64,
     /// Why the last run stopped early, if it did.
     pub error: Option<String>,
@@ -94,6 +100,9 @@ pub struct Status {
     pub worst_late: f64,
     /// Computer time of the latest sample.
     pub t: f64,
+    /// Patches the run thread has been given since it started: an edit
+    /// has taken effect once this counts it.
+    pub version: u64,
 }
 
 struct Engine {
@@ -101,6 +110,44 @@ struct Engine {
     hub: Arc<Hub>,
     rx: Receiver<Command>,
     status: Status,
+    /// Where the latest run is (its last sample): an edit after the run
+    /// ended carries on from there.
+    last: Last,
+    /// The next run continues from here instead of from IC.
+    resume: Option<Continue>,
+}
+
+/// The last sample of the latest run.
+#[derive(Default)]
+struct Last {
+    t: f64,
+    rep: u32,
+    states: Vec<f64>,
+    /// Whether there is one (none in IC and before the first run).
+    valid: bool,
+}
+
+/// A run to continue after an edit.
+struct Continue {
+    from: Resume,
+    /// The traces are the same: the scope goes on (same run number).
+    same_traces: bool,
+}
+
+/// The resume point of `new` after a run of `old` reached `(t, rep,
+/// states)`.
+fn carry(old: &Loaded, t: f64, rep: u32, states: &[f64], new: &Loaded) -> Continue {
+    let labels = |l: &Loaded| {
+        l.plan
+            .traces
+            .iter()
+            .map(|t| (t.label.clone(), t.slot))
+            .collect::<Vec<_>>()
+    };
+    Continue {
+        from: Resume::carry(&old.prog, t, rep, states, &new.prog),
+        same_traces: labels(old) == labels(new),
+    }
 }
 
 /// What a run ended with.
@@ -128,7 +175,10 @@ pub fn run_thread(loaded: Arc<Loaded>, hub: Arc<Hub>, rx: Receiver<Command>, spe
             error: None,
             worst_late: 0.0,
             t: 0.0,
+            version: 0,
         },
+        last: Last::default(),
+        resume: None,
     };
     e.main_loop();
 }
@@ -145,6 +195,7 @@ impl Engine {
             Command::Mode(m) => {
                 if m == Mode::Op || m == Mode::Ic {
                     self.status.done = false;
+                    self.resume = None;
                 }
                 // HOLD outside a run changes nothing: there is nothing to hold
                 if m != Mode::Hold || self.status.mode == Mode::Op {
@@ -154,11 +205,15 @@ impl Engine {
             Command::Speed(s) => self.status.speed = s,
             Command::Repetitive(r) => self.status.repetitive = r,
             Command::Load(l) => {
-                self.loaded = l;
-                self.status.done = false;
-                if self.status.mode == Mode::Hold {
-                    self.status.mode = Mode::Op;
+                self.status.version += 1;
+                // a run that ended is held at its end: it shows the new
+                // patch there (in IC the loop shows the new ICs)
+                if self.status.mode != Mode::Ic && self.last.valid {
+                    let old = &self.loaded;
+                    let (t, rep) = (self.last.t, self.last.rep);
+                    self.resume = Some(carry(old, t, rep, &self.last.states, &l));
                 }
+                self.loaded = l;
             }
             Command::Shutdown => return false,
         }
@@ -167,8 +222,13 @@ impl Engine {
 
     fn main_loop(&mut self) {
         loop {
+            let go = match self.status.mode {
+                Mode::Ic => false,
+                Mode::Op => !self.status.done || self.resume.is_some(),
+                Mode::Hold => self.resume.is_some(),
+            };
             match self.status.mode {
-                Mode::Op if !self.status.done => match self.run_once() {
+                _ if go => match self.run_once() {
                     Next::Quit => return,
                     Next::Again => {}
                     Next::Ended => {
@@ -198,6 +258,8 @@ impl Engine {
 
     /// Show the initial conditions: the first sample of a run, then stop.
     fn show_ic(&mut self) {
+        self.last.valid = false;
+        self.resume = None;
         self.status.run += 1;
         self.status.error = None;
         self.status.t = 0.0;
@@ -215,16 +277,20 @@ impl Engine {
         self.hub.frame(frame.to_json(self.status.run));
     }
 
-    /// One run from IC in OP, until its end, a command that ends it, or an
-    /// error.
+    /// One run, from IC or continued after an edit, until its end, a
+    /// command that ends it, or an error.
     fn run_once(&mut self) -> Next {
-        self.status.run += 1;
+        let cont = self.resume.take();
+        if cont.as_ref().is_none_or(|c| !c.same_traces) {
+            self.status.run += 1;
+            self.status.worst_late = 0.0;
+        }
         self.status.error = None;
-        self.status.worst_late = 0.0;
         self.publish_status();
         let l = Arc::clone(&self.loaded);
         let run_id = self.status.run;
-        let mut pacer = Pacer::new(self.status.speed, 0.0);
+        let t0 = cont.as_ref().map_or(0.0, |c| c.from.t);
+        let mut pacer = Pacer::new(self.status.speed, t0);
         let mut frame = Frame::new(l.plan.traces.len(), l.prog.amplifiers.len());
         let mut last_sent: Option<Instant> = None;
         let period = Duration::from_secs_f64(1.0 / FPS);
@@ -237,10 +303,25 @@ impl Engine {
                 return Next::Ended;
             }
         };
-        let result = ex.run(&mut |s| {
-            // commands first: they may stop or hold the run
+        self.last.valid = false;
+        self.last.states.clear();
+        self.last.states.resize(l.prog.n_states(), 0.0);
+        let mut observer = |s: &Sample| {
+            self.last.t = s.t;
+            self.last.rep = s.rep;
+            self.last.states.copy_from_slice(s.states);
+            self.last.valid = true;
+            pacer.wait_for(s.t);
+            self.status.t = s.t;
+            self.status.worst_late = self.status.worst_late.max(pacer.worst_late());
+            frame.push(s);
+            if last_sent.is_none_or(|t| t.elapsed() >= period) {
+                last_sent = Some(Instant::now());
+                hub.frame(frame.take_json(run_id));
+            }
+            // then the commands: they may stop or hold the run here
             while let Ok(c) = self.rx.try_recv() {
-                if let Some(n) = self.handle_in_run(c, &mut pacer, s.t) {
+                if let Some(n) = self.handle_in_run(c, &mut pacer, s, &l) {
                     next = n;
                     return Control::Stop;
                 }
@@ -252,7 +333,7 @@ impl Engine {
                 self.publish_status();
                 match self.rx.recv_timeout(Duration::from_millis(250)) {
                     Ok(c) => {
-                        if let Some(n) = self.handle_in_run(c, &mut pacer, s.t) {
+                        if let Some(n) = self.handle_in_run(c, &mut pacer, s, &l) {
                             next = n;
                             return Control::Stop;
                         }
@@ -268,16 +349,12 @@ impl Engine {
                     }
                 }
             }
-            pacer.wait_for(s.t);
-            self.status.t = s.t;
-            self.status.worst_late = pacer.worst_late();
-            frame.push(s);
-            if last_sent.is_none_or(|t| t.elapsed() >= period) {
-                last_sent = Some(Instant::now());
-                hub.frame(frame.take_json(run_id));
-            }
             Control::Continue
-        });
+        };
+        let result = match &cont {
+            Some(c) => ex.resume(&c.from, &mut observer),
+            None => ex.run(&mut observer),
+        };
         if !frame.t.is_empty() {
             self.hub.frame(frame.take_json(run_id));
         }
@@ -290,7 +367,14 @@ impl Engine {
     }
 
     /// A command during a run: `Some` ends the run.
-    fn handle_in_run(&mut self, c: Command, pacer: &mut Pacer, t: f64) -> Option<Next> {
+    fn handle_in_run(
+        &mut self,
+        c: Command,
+        pacer: &mut Pacer,
+        s: &Sample,
+        run: &Loaded,
+    ) -> Option<Next> {
+        let t = s.t;
         match c {
             Command::Mode(Mode::Ic) => {
                 self.status.mode = Mode::Ic;
@@ -313,10 +397,9 @@ impl Engine {
                 None
             }
             Command::Load(l) => {
+                self.status.version += 1;
+                self.resume = Some(carry(run, s.t, s.rep, s.states, &l));
                 self.loaded = l;
-                if self.status.mode == Mode::Hold {
-                    self.status.mode = Mode::Op;
-                }
                 Some(Next::Again)
             }
             Command::Shutdown => Some(Next::Quit),
