@@ -20,9 +20,17 @@ struct Fixture {
 
 impl Fixture {
     fn new() -> Fixture {
+        Fixture::with(PATCH)
+    }
+    /// A server on a copy of the bundled patch `name`.
+    fn bundled(name: &str) -> Fixture {
+        let path = format!("{}/patches/{name}", env!("CARGO_MANIFEST_DIR"));
+        Fixture::with(&std::fs::read_to_string(path).unwrap())
+    }
+    fn with(text: &str) -> Fixture {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("osc.ron");
-        std::fs::write(&file, PATCH).unwrap();
+        std::fs::write(&file, text).unwrap();
         let server = Server::start(&Config {
             patch: Some(file.clone()),
             bind: "127.0.0.1:0".parse().unwrap(),
@@ -45,6 +53,35 @@ impl Fixture {
     fn post(&self, path: &str, body: &str) -> (u16, String) {
         request(self.addr(), "POST", path, Some("application/json"), body)
     }
+    /// An edit that must be accepted.
+    fn set_ok(&self, body: &str) {
+        let (code, reply) = self.post("/api/set", body);
+        assert_eq!(code, 200, "{body}: {reply}");
+    }
+    /// An edit that must be refused; its diagnostics.
+    fn set_refused(&self, body: &str) -> Vec<Value> {
+        let (code, reply) = self.post("/api/set", body);
+        assert_eq!(code, 422, "{body}: {reply}");
+        let v = json(&reply);
+        assert!(v["error"].is_string(), "{reply}");
+        v["diagnostics"].as_array().unwrap().clone()
+    }
+    /// The element `id` of the patch as served (its serde form's fields).
+    fn element(&self, id: &str) -> Value {
+        let v = json(&self.get("/api/patch").1);
+        let e = v["patch"]["elements"][id].as_object().unwrap().clone();
+        e.into_iter().next().unwrap().1
+    }
+}
+
+/// The diagnostic `d` is at `element`'s `field`, at a line of the text,
+/// and says `what`.
+fn at(d: &Value, element: &str, field: &str, what: &str) {
+    assert_eq!(d["element"], element, "{d}");
+    assert_eq!(d["field"], field, "{d}");
+    assert!(d["line"].as_u64().is_some_and(|l| l > 1), "{d}");
+    assert!(d["col"].as_u64().is_some(), "{d}");
+    assert!(d["message"].as_str().unwrap().contains(what), "{d}");
 }
 
 impl Drop for Fixture {
@@ -423,6 +460,174 @@ fn an_invalid_pot_setting_is_refused_with_the_check_diagnostic() {
         r#"{"id": "NOPE", "field": "setting", "value": 0.1}"#,
     );
     assert_eq!(code, 422, "{body}");
+}
+
+#[test]
+fn an_integrators_ic_is_edited_and_checked() {
+    let f = Fixture::new();
+    // another IC source, checked like `anacomp check`
+    let ds = f.set_refused(r#"{"id": "I2", "field": "ic", "value": "NOPE"}"#);
+    at(&ds[0], "I2", "ic", "NOPE");
+    assert_eq!(f.element("I2")["ic"], "P_X0");
+    // no IC at all: X(0) = 0
+    f.set_ok(r#"{"id": "I2", "field": "ic", "value": "None"}"#);
+    assert_eq!(f.element("I2")["ic"], Value::Null);
+    events_until(f.addr(), |n, v| x_at_start(n, v) == Some(0.0));
+    // and back from the pot's value, written as a bare id
+    f.set_ok(r#"{"id": "I2", "field": "ic", "value": "P_X0"}"#);
+    events_until(f.addr(), |n, v| x_at_start(n, v) == Some(10.0));
+}
+
+#[test]
+fn input_gains_are_edited_and_checked() {
+    let f = Fixture::new();
+    // a scaled patch's amplifier inputs have gain 1 or 10
+    let ds = f.set_refused(r#"{"id": "I1", "field": "inputs[1].gain", "value": 5}"#);
+    at(&ds[0], "I1", "inputs[1].gain", "gain 5");
+    f.set_ok(r#"{"id": "I1", "field": "inputs[1].gain", "value": 1}"#);
+    assert_eq!(f.element("I1")["inputs"][1]["gain"], 1.0);
+    // the static check follows: I1' = −(0.4·0 + 1 · 0.2 · (−10)) = 2 V/s
+    let rows = json(&f.get("/api/static").1);
+    let i1 = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["element"] == "I1")
+        .unwrap();
+    assert_eq!(i1["derivative"], 2.0);
+    // no such input
+    let ds = f.set_refused(r#"{"id": "I1", "field": "inputs[7].gain", "value": 1}"#);
+    assert_eq!(ds[0]["element"], "I1", "{:?}", ds[0]);
+}
+
+#[test]
+fn a_free_gain_is_edited_and_checked() {
+    let f = Fixture::bundled("bouncing_ball.ron");
+    f.set_ok(r#"{"id": "H0", "field": "gain", "value": -2.0}"#);
+    assert_eq!(f.element("H0")["gain"], -2.0);
+    let rows = json(&f.get("/api/static").1);
+    let y = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["element"] == "Y")
+        .unwrap();
+    assert_eq!(y["output"], 2.0);
+    let ds = f.set_refused(r#"{"id": "H0", "field": "gain", "value": "much"}"#);
+    at(&ds[0], "H0", "gain", "number");
+    // a free gain has no place on a scaled patch: the check says so
+    let g = Fixture::new();
+    let ds = g.set_refused(r#"{"op": "connect", "id": "I2", "from": "P_DAMP", "gain": 2.5}"#);
+    at(&ds[0], "I2", "inputs[1].gain", "gain 2.5");
+}
+
+#[test]
+fn wires_are_connected_and_disconnected() {
+    let f = Fixture::new();
+    f.set_ok(r#"{"op": "connect", "id": "I2", "from": "P_DAMP", "gain": 1}"#);
+    let inputs = f.element("I2")["inputs"].clone();
+    assert_eq!(inputs.as_array().unwrap().len(), 2);
+    assert_eq!(inputs[1]["from"], "P_DAMP");
+    assert_eq!(json(&f.get("/api/patch").1)["dirty"], true);
+    // the gain may be left out (1)
+    f.set_ok(r#"{"op": "connect", "id": "I1", "from": "P_X0"}"#);
+    assert_eq!(f.element("I1")["inputs"][2]["gain"], 1.0);
+    f.set_ok(r#"{"op": "disconnect", "id": "I1", "from": "P_X0"}"#);
+    f.set_ok(r#"{"op": "disconnect", "id": "I2", "from": "P_DAMP"}"#);
+    // the text is the file's again, byte for byte
+    let v = json(&f.get("/api/patch").1);
+    assert_eq!(v["text"], PATCH);
+    assert_eq!(v["dirty"], false);
+    // refused with the element named: an unknown source, a wire into a pot,
+    // a wire that is not there
+    let ds = f.set_refused(r#"{"op": "connect", "id": "I2", "from": "NOPE"}"#);
+    assert_eq!(ds[0]["element"], "I2", "{:?}", ds[0]);
+    assert!(
+        ds[0]["message"].as_str().unwrap().contains("NOPE"),
+        "{:?}",
+        ds[0]
+    );
+    let ds = f.set_refused(r#"{"op": "connect", "id": "P_VEL", "from": "I2"}"#);
+    assert_eq!(ds[0]["element"], "P_VEL", "{:?}", ds[0]);
+    let ds = f.set_refused(r#"{"op": "disconnect", "id": "I2", "from": "INV"}"#);
+    assert_eq!(ds[0]["element"], "I2", "{:?}", ds[0]);
+    // an integrator left without inputs is the check's error too
+    let ds = f.set_refused(r#"{"op": "disconnect", "id": "I2", "from": "P_VEL"}"#);
+    at(&ds[0], "I2", "inputs", "unconnected");
+    for bad in [
+        r#"{"op": "explode", "id": "I2"}"#,
+        r#"{"op": "connect", "id": "I2"}"#,
+        r#"{"op": "connect", "id": "I2", "from": "I1", "gain": "big"}"#,
+        r#"{"op": "disconnect", "from": "I1"}"#,
+        r#"{"edits": [3]}"#,
+    ] {
+        let (code, reply) = f.post("/api/set", bad);
+        assert_eq!(code, 400, "{bad}: {reply}");
+        assert!(json(&reply)["error"].is_string());
+    }
+}
+
+#[test]
+fn reload_after_an_external_change_discards_or_keeps_the_edits() {
+    let f = Fixture::new();
+    f.set_ok(r#"{"id": "P_X0", "field": "setting", "value": 0.5}"#);
+    let external = PATCH.replace("setting: 0.4000", "setting: 0.3000");
+    std::fs::write(&f.file, &external).unwrap();
+    assert_eq!(f.post("/api/save", "{}").0, 409);
+    // keep: the file's new text with this page's edit made again on it
+    let (code, body) = f.post("/api/reload", r#"{"keep_edits": true}"#);
+    assert_eq!(code, 200, "{body}");
+    assert_eq!(json(&body)["dirty"], true);
+    assert_eq!(f.element("P_DAMP")["setting"], 0.3);
+    assert_eq!(f.element("P_X0")["setting"], 0.5);
+    // and now Save may write: the disk is what was reloaded
+    assert_eq!(f.post("/api/save", "{}").0, 200);
+    let disk = std::fs::read_to_string(&f.file).unwrap();
+    assert!(
+        disk.contains("setting: 0.3000") && disk.contains("setting: 0.5,"),
+        "{disk}"
+    );
+    // discard: the file as it is
+    f.set_ok(r#"{"id": "P_VEL", "field": "setting", "value": 0.1}"#);
+    std::fs::write(&f.file, &external).unwrap();
+    let (code, body) = f.post("/api/reload", r#"{"keep_edits": false}"#);
+    assert_eq!(code, 200, "{body}");
+    let v = json(&f.get("/api/patch").1);
+    assert_eq!(
+        (&v["text"], &v["dirty"], &v["edits"]),
+        (
+            &Value::from(external.clone()),
+            &Value::Bool(false),
+            &Value::from(0)
+        )
+    );
+    assert_eq!(f.element("P_VEL")["setting"], 0.2);
+    // a file that became invalid is refused with its diagnostics, and the
+    // page keeps what it has
+    std::fs::write(
+        &f.file,
+        PATCH.replace(
+            "setting: 0.2000, note: \"coeff",
+            "setting: 2.0, note: \"coeff",
+        ),
+    )
+    .unwrap();
+    let (code, body) = f.post("/api/reload", "{}");
+    assert_eq!(code, 422, "{body}");
+    assert_eq!(json(&body)["diagnostics"][0]["element"], "P_VEL");
+    assert_eq!(json(&f.get("/api/patch").1)["text"], external);
+    // kept edits that no longer fit are refused too
+    f.set_ok(r#"{"id": "P_VEL", "field": "setting", "value": 0.3}"#);
+    std::fs::write(&f.file, external.replace("\"P_VEL\"", "\"P_V\"")).unwrap();
+    let (code, body) = f.post("/api/reload", r#"{"keep_edits": true}"#);
+    assert_eq!(code, 422, "{body}");
+    assert_eq!(json(&body)["diagnostics"][0]["element"], "P_VEL");
+    // the request never names a file
+    for bad in [r#"{"keep_edits": "yes"}"#, r#"{"file": "/etc/passwd"}"#] {
+        let (code, _) = f.post("/api/reload", bad);
+        assert!(code == 400 || code == 422, "{bad}: {code}");
+    }
+    assert_eq!(f.post("/api/save", r#"{"file": "/tmp/x.ron"}"#).0, 400);
 }
 
 #[test]

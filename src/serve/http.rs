@@ -101,18 +101,21 @@ fn handle(mut rq: Request, shared: &Arc<Shared>) {
             events(rq, shared);
             return;
         }
-        (Method::Post, "/api/control" | "/api/set" | "/api/save") => match read_json(&mut rq) {
-            Err(r) => r,
-            Ok(v) => match url.as_str() {
-                "/api/control" => control(shared, &v),
-                "/api/set" => set(shared, &v),
-                _ => save(shared),
-            },
-        },
+        (Method::Post, "/api/control" | "/api/set" | "/api/save" | "/api/reload") => {
+            match read_json(&mut rq) {
+                Err(r) => r,
+                Ok(v) => match url.as_str() {
+                    "/api/control" => control(shared, &v),
+                    "/api/set" => set(shared, &v),
+                    "/api/reload" => reload(shared, &v),
+                    _ => save(shared, &v),
+                },
+            }
+        }
         (
             _,
             "/" | "/index.html" | "/app.js" | "/style.css" | "/api/patch" | "/api/static"
-            | "/api/events" | "/api/control" | "/api/set" | "/api/save",
+            | "/api/events" | "/api/control" | "/api/set" | "/api/save" | "/api/reload",
         ) => error(405, format!("{method} is not allowed on {url}")),
         _ => error(404, "no such page"),
     };
@@ -186,6 +189,7 @@ fn patch_json(shared: &Shared) -> Reply {
         "file": doc.path.as_ref().and_then(|p| p.file_name()).map(|n| n.to_string_lossy()),
         "saveable": doc.path.is_some(),
         "dirty": doc.dirty,
+        "edits": doc.edits.len(),
         "scaled": l.prog.scaled,
         "reference": l.prog.reference,
         "time_scale": l.prog.time_scale,
@@ -256,26 +260,62 @@ fn control(shared: &Shared, v: &Value) -> Reply {
     ok_json(&json!({"ok": true}))
 }
 
+/// One edit of a `/api/set` body: `{"id", "field", "value"}` (a value is a
+/// number or RON text), `{"op": "connect", "id", "from", "gain"}` (gain 1
+/// if left out) or `{"op": "disconnect", "id", "from"}`.
 fn to_edit(v: &Value) -> Result<edit::Edit, String> {
+    if !v.is_object() {
+        return Err("an edit must be a JSON object".into());
+    }
     let s = |k: &str| {
         v.get(k)
             .and_then(Value::as_str)
             .map(str::to_string)
             .ok_or_else(|| format!("`{k}` must be a string"))
     };
-    let value = match v.get("value") {
+    let number = |k: &str| match v.get(k) {
         Some(Value::Number(n)) => match n.as_f64() {
-            Some(f) if f.is_finite() => format!("{f:?}"),
-            _ => return Err("`value` must be a finite number".into()),
+            Some(f) if f.is_finite() => Ok(f),
+            _ => Err(format!("`{k}` must be a finite number")),
         },
-        Some(Value::String(s)) => s.clone(),
-        _ => return Err("`value` must be a number or a string".into()),
+        _ => Err(format!("`{k}` must be a number")),
     };
-    Ok(edit::Edit::Set {
-        id: s("id")?,
-        field: s("field")?,
-        value,
-    })
+    match v.get("op").map(|o| o.as_str()) {
+        None | Some(Some("set")) => {
+            let value = match v.get("value") {
+                Some(Value::Number(_)) => format!("{:?}", number("value")?),
+                Some(Value::String(s)) => s.clone(),
+                _ => return Err("`value` must be a number or a string".into()),
+            };
+            Ok(edit::Edit::Set {
+                id: s("id")?,
+                field: s("field")?,
+                value,
+            })
+        }
+        Some(Some("connect")) => Ok(edit::Edit::Connect {
+            id: s("id")?,
+            from: s("from")?,
+            gain: if v.get("gain").is_some() {
+                number("gain")?
+            } else {
+                1.0
+            },
+        }),
+        Some(Some("disconnect")) => Ok(edit::Edit::Disconnect {
+            id: s("id")?,
+            from: s("from")?,
+        }),
+        _ => Err("`op` must be \"set\", \"connect\" or \"disconnect\"".into()),
+    }
+}
+
+fn unprocessable(ds: &Diagnostics) -> Reply {
+    body(
+        422,
+        "application/json",
+        json!({"error": ds.to_string(), "diagnostics": diagnostics_json(ds)}).to_string(),
+    )
 }
 
 fn set(shared: &Shared, v: &Value) -> Reply {
@@ -299,20 +339,75 @@ fn set(shared: &Shared, v: &Value) -> Reply {
             doc.dirty = doc.disk.as_deref() != Some(text.as_str());
             doc.text = text;
             doc.loaded = Arc::clone(&loaded);
+            doc.edits.extend(edits);
             let dirty = doc.dirty;
             drop(doc);
             send(shared, Command::Load(loaded));
             ok_json(&json!({"ok": true, "dirty": dirty}))
         }
-        Err(ds) => body(
-            422,
-            "application/json",
-            json!({"error": ds.to_string(), "diagnostics": diagnostics_json(&ds)}).to_string(),
-        ),
+        Err(ds) => unprocessable(&ds),
     }
 }
 
-fn save(shared: &Shared) -> Reply {
+/// Re-read the patch file the server was started with (no request names a
+/// file) and run it: `{"keep_edits": false}` discards the edits made here
+/// since the last load or save, `true` makes them again on the file's new
+/// text (refused with their diagnostics if they no longer fit).
+fn reload(shared: &Shared, v: &Value) -> Reply {
+    let Some(obj) = v.as_object() else {
+        return error(400, "expected a JSON object");
+    };
+    if let Some(k) = obj.keys().find(|k| *k != "keep_edits") {
+        return error(
+            400,
+            format!("unknown key `{k}`: reload takes only `keep_edits` (it reads the server's own patch file)"),
+        );
+    }
+    let keep = match v.get("keep_edits") {
+        None => false,
+        Some(Value::Bool(b)) => *b,
+        Some(_) => return error(400, "`keep_edits` must be true or false"),
+    };
+    let mut doc = lock(&shared.doc);
+    let Some(path) = doc.path.clone() else {
+        return error(
+            409,
+            "this patch has no file (serve was started without one)",
+        );
+    };
+    let disk = match crate::patch::io::read_text(&path) {
+        Ok(t) => t,
+        Err(ds) => return unprocessable(&ds),
+    };
+    let text = if keep && !doc.edits.is_empty() {
+        match edit::apply(&disk, Some(&path), &doc.edits) {
+            Ok(t) => t,
+            Err(ds) => return unprocessable(&ds),
+        }
+    } else {
+        disk.clone()
+    };
+    let loaded = match load_text(&text, Some(&path)) {
+        Ok(l) => Arc::new(l),
+        Err(ds) => return unprocessable(&ds),
+    };
+    if !keep {
+        doc.edits.clear();
+    }
+    doc.dirty = text != disk;
+    doc.text = text;
+    doc.disk = Some(disk);
+    doc.loaded = Arc::clone(&loaded);
+    let dirty = doc.dirty;
+    drop(doc);
+    send(shared, Command::Load(loaded));
+    ok_json(&json!({"ok": true, "dirty": dirty}))
+}
+
+fn save(shared: &Shared, v: &Value) -> Reply {
+    if !v.as_object().is_some_and(|o| o.is_empty()) {
+        return error(400, "save takes an empty object `{}`");
+    }
     let mut doc = lock(&shared.doc);
     let Some(path) = doc.path.clone() else {
         return error(
@@ -325,7 +420,7 @@ fn save(shared: &Shared) -> Reply {
         return error(
             409,
             format!(
-                "{} changed on disk since it was loaded: not overwritten (reload the page's patch from the file, or save elsewhere)",
+                "{} changed on disk since it was loaded: not overwritten (reload it from disk, discarding or keeping the edits made here)",
                 path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()
             ),
         );
@@ -335,6 +430,7 @@ fn save(shared: &Shared) -> Reply {
     }
     doc.disk = Some(doc.text.clone());
     doc.dirty = false;
+    doc.edits.clear();
     ok_json(&json!({"ok": true}))
 }
 

@@ -22,8 +22,9 @@
 //! | GET | `/api/static` | the static check (IC mode at t = 0) |
 //! | GET | `/api/events` | SSE: `status` and `frame` events |
 //! | POST | `/api/control` | `{"mode": "ic"\|"op"\|"hold"}`, `{"speed": X}`, `{"repetitive": B}` |
-//! | POST | `/api/set` | `{"id", "field", "value"}` or `{"edits": [...]}` |
+//! | POST | `/api/set` | `{"id", "field", "value"}`, `{"op": "connect"\|"disconnect", "id", "from", "gain"}` or `{"edits": [...]}` |
 //! | POST | `/api/save` | write the patch file |
+//! | POST | `/api/reload` | re-read the patch file, `{"keep_edits": B}` |
 
 pub mod engine;
 mod http;
@@ -86,6 +87,9 @@ struct Doc {
     loaded: Arc<Loaded>,
     /// Whether `text` differs from `disk`.
     dirty: bool,
+    /// The edits made since the file was loaded or saved (a reload that
+    /// keeps them makes them again on the file's new text).
+    edits: Vec<crate::patch::edit::Edit>,
 }
 
 /// What the request handlers share.
@@ -160,6 +164,7 @@ impl Server {
             doc: Mutex::new(Doc {
                 path: cfg.patch.clone(),
                 dirty: false,
+                edits: Vec::new(),
                 text,
                 disk,
                 loaded: Arc::clone(&loaded),
