@@ -869,9 +869,12 @@ fn repetitive_operation_repeats_the_run_and_single_runs_end() {
 }
 
 /// The page in a real browser: `tests/e2e/serve.mjs` drives Debian's
-/// headless Chromium over the DevTools protocol (pots, lamps, graph, static
-/// table, OP and the live scope, a refused and an accepted pot, Save and its
-/// refusal). Needs `chromium` and Node.js 20+:
+/// headless Chromium over the DevTools protocol (on a pipe): it loads the
+/// patch, presses OP and sees the trace move at 30 frames a second or more,
+/// turns a pot and sees the trace change, provokes an overload and sees its
+/// lamp, edits a gain, a wire and an IC (a refused one outlined at its
+/// element), saves and reloads, and after a change on disk gets the 409 and
+/// reloads keeping and discarding its edits. Needs `chromium` and Node.js:
 /// `ANACOMP_E2E=1 cargo test --test serve -- --ignored browser`.
 /// `ANACOMP_E2E_SHOT=path.png` also writes a screenshot.
 #[test]
@@ -886,24 +889,31 @@ fn browser_end_to_end() {
     let file = dir.path().join("e2e.ron");
     std::fs::write(&file, PATCH).unwrap();
     let mut cmd = std::process::Command::new("node");
-    cmd.arg("--experimental-websocket")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/e2e/serve.mjs"))
+    cmd.arg(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/e2e/serve.mjs"))
         .arg(env!("CARGO_BIN_EXE_anacomp"))
         .arg(&file);
     if let Ok(shot) = std::env::var("ANACOMP_E2E_SHOT") {
         cmd.arg(shot);
     }
-    // the script has its own 90 s deadline and kills what it started
+    // the script has its own deadline (110 s) and kills what it started
     let out = cmd.output().expect("node runs");
     let log = String::from_utf8_lossy(&out.stdout);
+    println!("{log}");
     assert!(
         out.status.success(),
         "{log}\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    assert!(
-        log.contains("ok   the scope receives samples over SSE"),
-        "{log}"
-    );
+    for step in [
+        "ok   the trace moves",
+        "ok   at least 30 frames a second while running in real time",
+        "ok   turning the pot changes the trace",
+        "ok   I1's overload lamp lights",
+        "ok   reloading the page shows the saved patch",
+        "ok   Save refuses (409) and offers to reload",
+        "ok   reload discarding the edits shows the file as it is",
+    ] {
+        assert!(log.contains(step), "missing `{step}`:\n{log}");
+    }
     assert!(!log.contains("FAIL"), "{log}");
 }
