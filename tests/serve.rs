@@ -28,6 +28,9 @@ impl Fixture {
         Fixture::with(&std::fs::read_to_string(path).unwrap())
     }
     fn with(text: &str) -> Fixture {
+        Fixture::start(text, None)
+    }
+    fn start(text: &str, sheet: Option<PathBuf>) -> Fixture {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("osc.ron");
         std::fs::write(&file, text).unwrap();
@@ -36,6 +39,7 @@ impl Fixture {
             bind: "127.0.0.1:0".parse().unwrap(),
             allow_remote: false,
             speed: 20.0,
+            sheet,
         })
         .unwrap();
         Fixture {
@@ -120,17 +124,43 @@ fn request(
     s.write_all(body.as_bytes()).unwrap();
     let mut raw = Vec::new();
     s.read_to_end(&mut raw).unwrap();
-    let raw = String::from_utf8_lossy(&raw).into_owned();
-    let status = raw
+    let split = raw
+        .windows(4)
+        .position(|w| w == b"\r\n\r\n")
+        .unwrap_or_else(|| panic!("no header end in {:?}", String::from_utf8_lossy(&raw)));
+    let head = String::from_utf8_lossy(&raw[..split]).into_owned();
+    let body = &raw[split + 4..];
+    let status = head
         .split(' ')
         .nth(1)
         .and_then(|c| c.parse().ok())
-        .unwrap_or_else(|| panic!("no status line in {raw:?}"));
-    let body = raw
-        .split_once("\r\n\r\n")
-        .map(|(_, b)| b.to_string())
-        .unwrap_or_default();
-    (status, body)
+        .unwrap_or_else(|| panic!("no status line in {head:?}"));
+    let chunked = head
+        .lines()
+        .any(|l| l.eq_ignore_ascii_case("transfer-encoding: chunked"));
+    let body = if chunked {
+        dechunk(body)
+    } else {
+        body.to_vec()
+    };
+    (status, String::from_utf8(body).expect("a UTF-8 body"))
+}
+
+/// The body of a chunked transfer encoding.
+fn dechunk(mut rest: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    while let Some(eol) = rest.windows(2).position(|w| w == b"\r\n") {
+        let size = String::from_utf8_lossy(&rest[..eol]).into_owned();
+        let n = usize::from_str_radix(size.trim(), 16)
+            .unwrap_or_else(|_| panic!("chunk size {size:?}"));
+        if n == 0 {
+            break;
+        }
+        let data = &rest[eol + 2..];
+        out.extend_from_slice(&data[..n]);
+        rest = &data[n + 2..];
+    }
+    out
 }
 
 fn json(body: &str) -> Value {
@@ -631,6 +661,58 @@ fn reload_after_an_external_change_discards_or_keeps_the_edits() {
 }
 
 #[test]
+fn the_scaling_report_comes_from_the_sheet_given() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/patches/copying_scaled.ron")).unwrap();
+    let sheet = PathBuf::from(format!("{root}/scaling/copying_appendix3.ron"));
+    let f = Fixture::start(&text, Some(sheet));
+    let (code, body) = f.get("/api/scaling");
+    assert_eq!(code, 200, "{body}");
+    let v = json(&body);
+    assert_eq!(v["sheet"], "copying_appendix3.ron");
+    // `anacomp explain`'s text: the rules, the loop check
+    let explain = v["explain"].as_str().unwrap();
+    assert!(
+        explain.contains("amplitude rule 3") || explain.contains("Amplitude rule 3"),
+        "{explain}"
+    );
+    assert!(explain.contains("βt"), "{explain}");
+    assert!(!v["summary"].as_str().unwrap().is_empty());
+    // the served patch is what the sheet makes, until it is edited
+    assert_eq!(v["matches"], true);
+    f.set_ok(r#"{"id": "T_p0", "field": "setting", "value": 0.02}"#);
+    assert_eq!(json(&f.get("/api/scaling").1)["matches"], false);
+    // without a sheet: 404 with the way to get one
+    let g = Fixture::new();
+    let (code, body) = g.get("/api/scaling");
+    assert_eq!(code, 404);
+    assert!(json(&body)["error"].as_str().unwrap().contains("--sheet"));
+}
+
+#[test]
+fn a_bad_sheet_does_not_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let sheet = dir.path().join("sheet.ron");
+    std::fs::write(
+        &sheet,
+        "(patch: \"nope.ron\", reference: 10.0, time_scale: 1.0, maxima: {})",
+    )
+    .unwrap();
+    let cfg = Config {
+        patch: None,
+        bind: "127.0.0.1:0".parse().unwrap(),
+        allow_remote: false,
+        speed: 1.0,
+        sheet: Some(sheet),
+    };
+    match Server::start(&cfg) {
+        Err(ServeError::Patch(ds)) => assert!(ds.to_string().contains("nope.ron"), "{ds}"),
+        Err(e) => panic!("{e}"),
+        Ok(_) => panic!("started with a sheet naming no patch"),
+    }
+}
+
+#[test]
 fn malformed_requests_get_4xx_json_errors() {
     let f = Fixture::new();
     let cases: &[(&str, &str, Option<&str>, &str, u16)] = &[
@@ -821,6 +903,7 @@ fn a_remote_address_needs_allow_remote() {
         bind: "0.0.0.0:0".parse().unwrap(),
         allow_remote: false,
         speed: 1.0,
+        sheet: None,
     };
     assert!(matches!(Server::start(&cfg), Err(ServeError::Remote(_))));
 }
@@ -835,6 +918,7 @@ fn an_invalid_patch_file_does_not_start() {
         bind: "127.0.0.1:0".parse().unwrap(),
         allow_remote: false,
         speed: 1.0,
+        sheet: None,
     };
     match Server::start(&cfg) {
         Err(ServeError::Patch(ds)) => assert_eq!(ds.0[0].element.as_deref(), Some("P_DAMP")),

@@ -47,6 +47,10 @@ enum Command {
         /// Allow a non-loopback --bind (anyone who reaches it can edit the patch).
         #[arg(long)]
         allow_remote: bool,
+        /// The scaling sheet the patch was made by: the page shows its
+        /// report (`anacomp explain`). Read once, never written.
+        #[arg(long)]
+        sheet: Option<PathBuf>,
     },
     /// The EAI static check: in IC mode at t = 0, every element's output
     /// and every integrator's derivative, to compare with hand calculation.
@@ -263,7 +267,13 @@ fn dispatch(cmd: Command) -> Result<ExitCode, Failure> {
             port,
             bind,
             allow_remote,
-        } => serve(patch, std::net::SocketAddr::new(bind, port), allow_remote),
+            sheet,
+        } => serve(
+            patch,
+            std::net::SocketAddr::new(bind, port),
+            allow_remote,
+            sheet,
+        ),
         Command::StaticCheck { patch } => static_check(&patch),
         Command::Dot { patch } => dot(&patch),
         Command::Scale { sheet, output } => {
@@ -556,6 +566,7 @@ fn serve(
     patch: Option<PathBuf>,
     bind: std::net::SocketAddr,
     allow_remote: bool,
+    sheet: Option<PathBuf>,
 ) -> Result<ExitCode, Failure> {
     if allow_remote && !bind.ip().is_loopback() {
         eprintln!(
@@ -567,6 +578,7 @@ fn serve(
         bind,
         allow_remote,
         speed: 1.0,
+        sheet,
     };
     let server = crate::serve::Server::start(&cfg).map_err(|e| Failure::Input(e.to_string()))?;
     println!("anacomp serve: http://{}/  (Ctrl-C to stop)", server.addr());

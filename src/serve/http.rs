@@ -97,6 +97,7 @@ fn handle(mut rq: Request, shared: &Arc<Shared>) {
         (Method::Get, "/style.css") => body(200, "text/css; charset=utf-8", STYLE),
         (Method::Get, "/api/patch") => patch_json(shared),
         (Method::Get, "/api/static") => static_json(shared),
+        (Method::Get, "/api/scaling") => scaling_json(shared),
         (Method::Get, "/api/events") => {
             events(rq, shared);
             return;
@@ -115,7 +116,8 @@ fn handle(mut rq: Request, shared: &Arc<Shared>) {
         (
             _,
             "/" | "/index.html" | "/app.js" | "/style.css" | "/api/patch" | "/api/static"
-            | "/api/events" | "/api/control" | "/api/set" | "/api/save" | "/api/reload",
+            | "/api/scaling" | "/api/events" | "/api/control" | "/api/set" | "/api/save"
+            | "/api/reload",
         ) => error(405, format!("{method} is not allowed on {url}")),
         _ => error(404, "no such page"),
     };
@@ -221,6 +223,23 @@ fn static_json(shared: &Shared) -> Reply {
         )),
         Err(e) => error(422, e),
     }
+}
+
+/// The scaling report given by `--sheet`; 404 without one.
+fn scaling_json(shared: &Shared) -> Reply {
+    let Some(s) = &shared.scaling else {
+        return error(
+            404,
+            "no scaling sheet: start with `anacomp serve PATCH --sheet SHEET` for the report",
+        );
+    };
+    let matches = lock(&shared.doc).loaded.patch.elements == s.elements;
+    ok_json(&json!({
+        "sheet": s.sheet,
+        "summary": s.summary,
+        "explain": s.explain,
+        "matches": matches,
+    }))
 }
 
 fn send(shared: &Shared, c: Command) {

@@ -20,6 +20,7 @@
 //! | GET | `/`, `/app.js`, `/style.css` | the page |
 //! | GET | `/api/patch` | the patch as JSON, with its text |
 //! | GET | `/api/static` | the static check (IC mode at t = 0) |
+//! | GET | `/api/scaling` | the scaling report (with `--sheet`) |
 //! | GET | `/api/events` | SSE: `status` and `frame` events |
 //! | POST | `/api/control` | `{"mode": "ic"\|"op"\|"hold"}`, `{"speed": X}`, `{"repetitive": B}` |
 //! | POST | `/api/set` | `{"id", "field", "value"}`, `{"op": "connect"\|"disconnect", "id", "from", "gain"}` or `{"edits": [...]}` |
@@ -53,6 +54,23 @@ pub struct Config {
     pub allow_remote: bool,
     /// Initial speed factor.
     pub speed: f64,
+    /// The scaling sheet the patch was scaled by, for the page's scaling
+    /// report (`anacomp explain`); read once at start, with the unscaled
+    /// patch it names, and never written.
+    pub sheet: Option<PathBuf>,
+}
+
+/// The scaling report of the served patch, from its sheet.
+struct Scaling {
+    /// The sheet's file name.
+    sheet: String,
+    /// `anacomp explain SHEET`, as text.
+    explain: String,
+    /// One line: elements, additions, pot rounding, loops.
+    summary: String,
+    /// The scaled patch's elements as the sheet makes them: the page says
+    /// when the served patch no longer has them (edited since).
+    elements: crate::patch::Elements,
 }
 
 /// Why the server could not start.
@@ -97,6 +115,8 @@ struct Shared {
     doc: Mutex<Doc>,
     hub: Arc<Hub>,
     cmd: Mutex<Sender<Command>>,
+    /// The scaling report, with `--sheet`.
+    scaling: Option<Scaling>,
     /// Host header values accepted (DNS-rebinding guard on loopback); none:
     /// any (with `--allow-remote`).
     hosts: Option<Vec<String>>,
@@ -140,6 +160,21 @@ impl Server {
             None => (DEFAULT_PATCH.to_string(), None),
         };
         let loaded = Arc::new(load_text(&text, cfg.patch.as_deref())?);
+        let scaling = match &cfg.sheet {
+            None => None,
+            Some(sheet) => {
+                let s = crate::scaling::scale_file(sheet)?;
+                Some(Scaling {
+                    sheet: sheet
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                    explain: crate::scaling::explain(&s.report, crate::scaling::Format::Text),
+                    summary: s.report.summary(),
+                    elements: s.patch.elements,
+                })
+            }
+        };
         let http = tiny_http::Server::http(cfg.bind).map_err(|e| ServeError::Bind {
             addr: cfg.bind,
             msg: e.to_string(),
@@ -171,6 +206,7 @@ impl Server {
             }),
             hub: Arc::clone(&hub),
             cmd: Mutex::new(tx),
+            scaling,
             hosts,
         });
         let speed = cfg.speed;

@@ -9,29 +9,17 @@
 // it behind the server's back). Needs /usr/bin/chromium (Debian's
 // `chromium`; CHROMIUM overrides). Prints one line per check and the frame
 // rate measured; exits 0 when every check passed, 1 otherwise.
-import { spawn } from "node:child_process";
-import { mkdtempSync, readFileSync, writeFileSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
-import { join } from "node:path";
+import { readFileSync, writeFileSync } from "node:fs";
+import { cleanup, openPage, poll, startServer } from "./cdp.mjs";
 
 const [anacomp, patchFile, shot] = process.argv.slice(2);
 if (!anacomp || !patchFile) {
   console.error("usage: serve.mjs ANACOMP PATCH [SCREENSHOT.png]");
   process.exit(2);
 }
-const CHROMIUM = process.env.CHROMIUM || "/usr/bin/chromium";
 const DEADLINE_S = 110;
 const started = Date.now();
-const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
-const children = [];
-const profile = mkdtempSync(join(tmpdir(), "anacomp-e2e-"));
 let failed = false;
-
-function cleanup() {
-  for (const c of children) if (c.exitCode === null && c.signalCode === null) c.kill("SIGKILL");
-  try { rmSync(profile, { recursive: true, force: true }); } catch (e) { /* gone already */ }
-}
-process.on("exit", cleanup);
 const deadline = setTimeout(() => {
   console.error(`FAIL e2e: timed out after ${DEADLINE_S} s`);
   cleanup();
@@ -44,94 +32,16 @@ function check(ok, what) {
   return ok;
 }
 
-async function startServer() {
-  const p = spawn(anacomp, ["serve", patchFile, "--port", "0"], { stdio: ["ignore", "pipe", "inherit"] });
-  children.push(p);
-  let out = "";
-  p.stdout.on("data", (d) => (out += d.toString()));
-  for (let i = 0; i < 300; i++) {
-    const m = out.match(/http:\/\/[0-9.:]+\//);
-    if (m) return m[0];
-    if (p.exitCode !== null) break;
-    await sleep(100);
-  }
-  throw new Error("the server did not print its address: " + out);
-}
-
-// The DevTools protocol on fds 3 (to the browser) and 4 (from it), one
-// JSON message per NUL-terminated chunk; a page is driven through a
-// flattened session.
-function startChromium() {
-  const p = spawn(CHROMIUM, [
-    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-    "--disable-background-networking", "--disable-component-update", "--disable-sync",
-    "--disable-background-timer-throttling", "--disable-renderer-backgrounding",
-    `--user-data-dir=${profile}`, "--remote-debugging-pipe", "--window-size=1280,1000",
-    "about:blank",
-  ], { stdio: ["ignore", "ignore", "ignore", "pipe", "pipe"] });
-  children.push(p);
-  const [, , , toBrowser, fromBrowser] = p.stdio;
-  let id = 0, buf = "";
-  const pending = new Map();
-  const listeners = [];
-  fromBrowser.on("data", (chunk) => {
-    buf += chunk.toString();
-    let z;
-    while ((z = buf.indexOf("\0")) >= 0) {
-      const msg = JSON.parse(buf.slice(0, z));
-      buf = buf.slice(z + 1);
-      if (msg.id && pending.has(msg.id)) {
-        const { resolve, reject } = pending.get(msg.id);
-        pending.delete(msg.id);
-        msg.error ? reject(new Error(JSON.stringify(msg.error))) : resolve(msg.result);
-      } else if (msg.method) {
-        for (const l of listeners) l(msg);
-      }
-    }
-  });
-  const send = (method, params = {}, sessionId) => new Promise((resolve, reject) => {
-    pending.set(++id, { resolve, reject });
-    toBrowser.write(JSON.stringify({ id, method, params, ...(sessionId ? { sessionId } : {}) }) + "\0");
-  });
-  return { send, on: (f) => listeners.push(f) };
-}
-
 async function main() {
   const original = readFileSync(patchFile, "utf8");
-  const base = await startServer();
-  const browser = startChromium();
-  let targets = [];
-  for (let i = 0; i < 300 && !targets.length; i++) {
-    try {
-      targets = (await browser.send("Target.getTargets")).targetInfos.filter((t) => t.type === "page");
-    } catch (e) { /* not up yet */ }
-    if (!targets.length) await sleep(100);
-  }
-  const { sessionId } = await browser.send("Target.attachToTarget", { targetId: targets[0].targetId, flatten: true });
-  const send = (m, p) => browser.send(m, p, sessionId);
-  browser.on((m) => {
-    if (m.sessionId !== sessionId) return;
-    if (m.method === "Runtime.exceptionThrown") {
-      check(false, "no script error on the page: " + JSON.stringify(m.params.exceptionDetails.exception?.description || m.params.exceptionDetails.text));
-    }
-  });
-  await send("Runtime.enable");
-  await send("Page.enable");
-  const js = async (expr) => {
-    const r = await send("Runtime.evaluate", { expression: expr, awaitPromise: true, returnByValue: true });
-    if (r.exceptionDetails) throw new Error(`${expr}: ${r.exceptionDetails.exception?.description || r.exceptionDetails.text}`);
-    return r.result.value;
-  };
+  const base = await startServer(anacomp, [patchFile]);
+  const page = await openPage();
+  page.onException((e) => check(false, "no script error on the page: " + e));
+  const { send, js } = page;
   // poll until the expression is true; generous: the machine may be loaded
   const until = async (expr, what, ms = 20000) => {
-    const t0 = Date.now();
-    let v;
-    while (Date.now() - t0 < ms) {
-      try { v = await js(expr); } catch (e) { v = e.message; }
-      if (v === true) return check(true, what);
-      await sleep(100);
-    }
-    return check(false, `${what} (last: ${JSON.stringify(v)})`);
+    const r = await poll(page, expr, ms);
+    return check(r.ok, r.ok ? what : `${what} (last: ${JSON.stringify(r.v)})`);
   };
   const setValue = (sel, value, ev = "change") => js(`(() => { const i = document.querySelector(${JSON.stringify(sel)}); i.value = ${JSON.stringify(String(value))}; i.dispatchEvent(new Event(${JSON.stringify(ev)})); })()`);
   const click = (sel) => js(`document.querySelector(${JSON.stringify(sel)}).dispatchEvent(new MouseEvent("click", { bubbles: true }))`);
@@ -170,7 +80,12 @@ async function main() {
   await until(`document.querySelector("#legend").textContent.includes("2.5 V/div")`, "and in volts with the toggle");
   await click("#volts");
 
-  // turn a pot: P_VEL to 0 stops x where it is, and the run goes on
+  // turn a pot: P_VEL to 0 stops x where it is, and the run goes on (a
+  // fresh run first, so that 10 s of it are left however slow this was)
+  await click("[data-mode=ic]");
+  await until(`document.querySelector("[data-mode=ic]").classList.contains("on")`, "IC resets");
+  await click("[data-mode=op]");
+  await until(`trace.t.length > 0 && trace.t[0] === 0 && trace.t[trace.t.length - 1] > 0.3`, "OP again: a fresh run");
   const run = await js(`run`);
   await setValue("#pot-P_VEL input.knob", "0", "change");
   await until(`patch.patch.elements.P_VEL.Pot.setting === 0 && document.querySelector("#pot-P_VEL input.pot").value === "0.0000"`, "the knob sets P_VEL to 0.0000");

@@ -425,9 +425,22 @@ async function loadStatic() {
 // ---------------------------------------------------------------------------
 // The scaling report: what a scaled patch carries.
 
-function drawScaling() {
+async function drawScaling() {
   const d = $("scaling");
   d.innerHTML = "";
+  // the full report, when the server was given the sheet
+  const r = await api("/api/scaling");
+  d.innerHTML = "";
+  if (r.ok) {
+    d.appendChild(el("p", {}, `Scaled by the sheet ${r.data.sheet}: ${r.data.summary}`));
+    if (!r.data.matches) d.appendChild(el("p", { class: "err" }, "The patch was edited since: the report is of the sheet's scaling, not of the patch as it is now."));
+    const det = el("details", { id: "explain" });
+    det.appendChild(el("summary", {}, `anacomp explain ${r.data.sheet}: every rule, element by element`));
+    det.appendChild(el("pre", {}, r.data.explain));
+    d.appendChild(det);
+  } else if (patch.scaled) {
+    d.appendChild(el("p", { class: "hint" }, "What the patch carries is below; the scaler's report of every rule comes with the sheet: anacomp serve PATCH --sheet SHEET."));
+  }
   if (!patch.scaled) {
     d.appendChild(el("p", {}, "Unscaled patch: signals are problem variables, no machine limits apply."));
     return;
