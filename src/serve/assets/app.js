@@ -56,7 +56,7 @@ function signals() { return ["+REF", "-REF", ...patch.elements.map((e) => e.id)]
 // column the order follows the neighbours' mean height (barycentres), then
 // heights are relaxed towards the neighbours and kept apart.
 
-const GX = 120, GY = 62, MX = 60, MY = 46;
+const GX = 140, GY = 62, MX = 60, MY = 46;
 
 function layout() {
   const E = patch.elements, ids = E.map((e) => e.id), by = {};
