@@ -57,6 +57,11 @@ impl Fixture {
     fn post(&self, path: &str, body: &str) -> (u16, String) {
         request(self.addr(), "POST", path, Some("application/json"), body)
     }
+    /// A control command that must be accepted.
+    fn control(&self, body: &str) {
+        let (code, reply) = self.post("/api/control", body);
+        assert_eq!(code, 200, "{body}: {reply}");
+    }
     /// An edit that must be accepted.
     fn set_ok(&self, body: &str) {
         let (code, reply) = self.post("/api/set", body);
@@ -69,6 +74,14 @@ impl Fixture {
         let v = json(&reply);
         assert!(v["error"].is_string(), "{reply}");
         v["diagnostics"].as_array().unwrap().clone()
+    }
+    /// The static check's row of element `id`.
+    fn static_row(&self, id: &str) -> Value {
+        let (code, body) = self.get("/api/static");
+        assert_eq!(code, 200, "{body}");
+        let rows = json(&body);
+        let row = rows.as_array().unwrap().iter().find(|r| r["element"] == id);
+        row.unwrap_or_else(|| panic!("no row {id}: {body}")).clone()
     }
     /// The element `id` of the patch as served (its serde form's fields).
     fn element(&self, id: &str) -> Value {
@@ -324,17 +337,7 @@ fn patch_json_lists_elements_traces_and_amplifiers() {
 #[test]
 fn static_check_is_the_ic_mode_table() {
     let f = Fixture::new();
-    let (code, body) = f.get("/api/static");
-    assert_eq!(code, 200);
-    let rows = json(&body);
-    let row = |id: &str| {
-        rows.as_array()
-            .unwrap()
-            .iter()
-            .find(|r| r["element"] == id)
-            .unwrap()
-            .clone()
-    };
+    let row = |id: &str| f.static_row(id);
     // X(0) = 10 V; INV = −10 V; I1's derivative is −(10 · 0.2 · (−10)) = 20 V/s
     assert_eq!(row("I2")["output"], 10.0);
     assert_eq!(row("INV")["output"], -10.0);
@@ -365,19 +368,12 @@ fn events_stream_the_ic_then_the_run() {
 fn an_edit_takes_effect_on_the_running_machine() {
     let f = Fixture::new();
     // 10 s of computer time at speed 2: 5 s of wall time
-    assert_eq!(
-        f.post("/api/control", r#"{"mode": "op", "speed": 2}"#).0,
-        200
-    );
+    f.control(r#"{"mode": "op", "speed": 2}"#);
     let mut ev = Events::open(f.addr());
     let mut seen = ev.until(frame_after(0.5));
     let run = seen.last().unwrap().1["run"].clone();
-    let (code, body) = f.post(
-        "/api/set",
-        r#"{"id": "P_DAMP", "field": "setting", "value": 0.1}"#,
-    );
-    assert_eq!(code, 200, "{body}");
-    assert_eq!(json(&body)["dirty"], true);
+    f.set_ok(r#"{"id": "P_DAMP", "field": "setting", "value": 0.1}"#);
+    assert_eq!(json(&f.get("/api/patch").1)["dirty"], true);
     let edited_at = samples(&seen).last().unwrap().0;
     let mut after = ev.until(|n, v| n == "status" && v["version"] == 1);
     let t = after.last().unwrap().1["t"].as_f64().unwrap();
@@ -405,22 +401,15 @@ fn an_edit_takes_effect_on_the_running_machine() {
 #[test]
 fn an_edit_in_hold_stays_held_and_an_ic_edit_waits_for_ic() {
     let f = Fixture::new();
-    assert_eq!(
-        f.post("/api/control", r#"{"mode": "op", "speed": 2}"#).0,
-        200
-    );
+    f.control(r#"{"mode": "op", "speed": 2}"#);
     events_until(f.addr(), frame_after(0.3));
-    assert_eq!(f.post("/api/control", r#"{"mode": "hold"}"#).0, 200);
+    f.control(r#"{"mode": "hold"}"#);
     let seen = events_until(f.addr(), |n, v| n == "status" && v["mode"] == "hold");
     let held = seen.last().unwrap().1.clone();
     let t1 = held["t"].as_f64().unwrap();
     let mut ev = Events::open(f.addr());
     // the IC pot: the running machine keeps its state
-    let (code, body) = f.post(
-        "/api/set",
-        r#"{"id": "P_X0", "field": "setting", "value": 0.5}"#,
-    );
-    assert_eq!(code, 200, "{body}");
+    f.set_ok(r#"{"id": "P_X0", "field": "setting", "value": 0.5}"#);
     // the run thread has it, still held at the same time in the same run
     let seen = ev.until(|n, v| n == "status" && v["version"] == 1);
     let (_, st) = seen.last().unwrap();
@@ -432,21 +421,18 @@ fn an_edit_in_hold_stays_held_and_an_ic_edit_waits_for_ic() {
     let (_, st) = s.last().unwrap();
     assert_eq!((st["t"].as_f64(), &st["run"]), (Some(t1), &held["run"]));
     // OP goes on from there, not from 0
-    assert_eq!(f.post("/api/control", r#"{"mode": "op"}"#).0, 200);
+    f.control(r#"{"mode": "op"}"#);
     let seen = events_until(f.addr(), frame_after(t1 + 0.2));
     assert!(samples(&seen).iter().all(|s| s.0 >= t1), "restarted");
     // only IC applies the new initial condition: X(0) = 10 V · 0.5
-    assert_eq!(f.post("/api/control", r#"{"mode": "ic"}"#).0, 200);
+    f.control(r#"{"mode": "ic"}"#);
     events_until(f.addr(), |n, v| x_at_start(n, v) == Some(5.0));
 }
 
 #[test]
 fn an_edit_after_the_end_shows_the_end_with_the_new_patch() {
     let f = Fixture::new();
-    assert_eq!(
-        f.post("/api/control", r#"{"mode": "op", "speed": 1000}"#).0,
-        200
-    );
+    f.control(r#"{"mode": "op", "speed": 1000}"#);
     let seen = events_until(f.addr(), |n, v| n == "status" && v["done"] == true);
     let end = seen.last().unwrap().1.clone();
     assert_eq!(end["t"], 10.0);
@@ -517,14 +503,7 @@ fn input_gains_are_edited_and_checked() {
     f.set_ok(r#"{"id": "I1", "field": "inputs[1].gain", "value": 1}"#);
     assert_eq!(f.element("I1")["inputs"][1]["gain"], 1.0);
     // the static check follows: I1' = −(0.4·0 + 1 · 0.2 · (−10)) = 2 V/s
-    let rows = json(&f.get("/api/static").1);
-    let i1 = rows
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|r| r["element"] == "I1")
-        .unwrap();
-    assert_eq!(i1["derivative"], 2.0);
+    assert_eq!(f.static_row("I1")["derivative"], 2.0);
     // no such input
     let ds = f.set_refused(r#"{"id": "I1", "field": "inputs[7].gain", "value": 1}"#);
     assert_eq!(ds[0]["element"], "I1", "{:?}", ds[0]);
@@ -535,14 +514,7 @@ fn a_free_gain_is_edited_and_checked() {
     let f = Fixture::bundled("bouncing_ball.ron");
     f.set_ok(r#"{"id": "H0", "field": "gain", "value": -2.0}"#);
     assert_eq!(f.element("H0")["gain"], -2.0);
-    let rows = json(&f.get("/api/static").1);
-    let y = rows
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|r| r["element"] == "Y")
-        .unwrap();
-    assert_eq!(y["output"], 2.0);
+    assert_eq!(f.static_row("Y")["output"], 2.0);
     let ds = f.set_refused(r#"{"id": "H0", "field": "gain", "value": "much"}"#);
     at(&ds[0], "H0", "gain", "number");
     // a free gain has no place on a scaled patch: the check says so
@@ -824,11 +796,7 @@ fn a_foreign_host_header_is_refused() {
 #[test]
 fn save_writes_the_edited_text_atomically() {
     let f = Fixture::new();
-    let (code, body) = f.post(
-        "/api/set",
-        r#"{"edits": [{"id": "P_X0", "field": "setting", "value": 0.25}, {"id": "P_DAMP", "field": "setting", "value": "0.3000"}]}"#,
-    );
-    assert_eq!(code, 200, "{body}");
+    f.set_ok(r#"{"edits": [{"id": "P_X0", "field": "setting", "value": 0.25}, {"id": "P_DAMP", "field": "setting", "value": "0.3000"}]}"#);
     let (code, body) = f.post("/api/save", "{}");
     assert_eq!(code, 200, "{body}");
     let disk = std::fs::read_to_string(&f.file).unwrap();
@@ -874,14 +842,11 @@ fn save_refuses_to_overwrite_an_external_change() {
 #[test]
 fn hold_freezes_computer_time_and_ic_resets() {
     let f = Fixture::new();
-    assert_eq!(
-        f.post("/api/control", r#"{"mode": "op", "speed": 5}"#).0,
-        200
-    );
+    f.control(r#"{"mode": "op", "speed": 5}"#);
     events_until(f.addr(), |n, v| {
         n == "frame" && v["t"][0].as_f64().is_some_and(|t| t > 0.2)
     });
-    assert_eq!(f.post("/api/control", r#"{"mode": "hold"}"#).0, 200);
+    f.control(r#"{"mode": "hold"}"#);
     let held = |f: &Fixture| {
         let seen = events_until(f.addr(), |n, v| n == "status" && v["mode"] == "hold");
         seen.last().unwrap().1["t"].as_f64().unwrap()
@@ -892,7 +857,7 @@ fn hold_freezes_computer_time_and_ic_resets() {
     std::thread::sleep(Duration::from_millis(400));
     assert_eq!(held(&f), t1);
     // after IC the frame is X(0) again
-    assert_eq!(f.post("/api/control", r#"{"mode": "ic"}"#).0, 200);
+    f.control(r#"{"mode": "ic"}"#);
     events_until(f.addr(), |n, v| x_at_start(n, v) == Some(10.0));
 }
 
@@ -944,7 +909,7 @@ fn repetitive_operation_repeats_the_run_and_single_runs_end() {
     events_until(f.addr(), |n, v| {
         n == "status" && v["run"].as_u64().is_some_and(|r| r >= 6) && v["done"] == false
     });
-    assert_eq!(f.post("/api/control", r#"{"repetitive": false}"#).0, 200);
+    f.control(r#"{"repetitive": false}"#);
     let seen = events_until(f.addr(), |n, v| n == "status" && v["done"] == true);
     let (_, s) = seen.last().unwrap();
     assert_eq!(s["mode"], "op");
