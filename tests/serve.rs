@@ -633,6 +633,27 @@ fn reload_after_an_external_change_discards_or_keeps_the_edits() {
 }
 
 #[test]
+fn a_reload_with_a_shorter_run_than_the_time_reached_ends_it() {
+    let f = Fixture::new();
+    f.control(r#"{"mode": "op", "speed": 2}"#);
+    events_until(f.addr(), frame_after(1.5));
+    std::fs::write(&f.file, PATCH.replace("duration: 10.0", "duration: 1.0")).unwrap();
+    let (code, body) = f.post("/api/reload", "{}");
+    assert_eq!(code, 200, "{body}");
+    let seen = events_until(f.addr(), |n, v| {
+        n == "status" && v["version"] == 1 && v["done"] == true
+    });
+    let (_, st) = seen.last().unwrap();
+    assert_eq!(st["error"], Value::Null, "{st}");
+    // OP starts the new patch's run from IC
+    f.control(r#"{"mode": "op"}"#);
+    events_until(f.addr(), |n, v| x_at_start(n, v) == Some(10.0));
+    events_until(f.addr(), |n, v| {
+        n == "status" && v["done"] == true && v["t"] == 1.0
+    });
+}
+
+#[test]
 fn the_scaling_report_comes_from_the_sheet_given() {
     let root = env!("CARGO_MANIFEST_DIR");
     let text = std::fs::read_to_string(format!("{root}/patches/copying_scaled.ron")).unwrap();
@@ -740,6 +761,40 @@ fn malformed_requests_get_4xx_json_errors() {
             400,
         ),
         ("POST", "/api/control", Some("application/json"), "{}", 400),
+        ("POST", "/api/reload", Some("application/json"), "[1]", 400),
+        (
+            "POST",
+            "/api/reload",
+            Some("application/json"),
+            r#"{"keep_edits": 1}"#,
+            400,
+        ),
+        (
+            "POST",
+            "/api/reload",
+            Some("application/json"),
+            r#"{"path": "/etc/passwd"}"#,
+            400,
+        ),
+        ("POST", "/api/save", Some("application/json"), "[]", 400),
+        ("POST", "/api/save", Some("application/json"), "{\"", 400),
+        (
+            "POST",
+            "/api/set",
+            Some("application/json"),
+            r#"{"op": 7, "id": "I1"}"#,
+            400,
+        ),
+        (
+            "POST",
+            "/api/set",
+            Some("application/json"),
+            r#"{"op": "connect", "id": "I1", "from": "I2", "gain": 1e999}"#,
+            400,
+        ),
+        ("GET", "/api/reload", None, "", 405),
+        ("POST", "/api/scaling", Some("application/json"), "{}", 405),
+        ("GET", "/api/scaling", None, "", 404),
         ("GET", "/api/set", None, "", 405),
         ("DELETE", "/api/patch", None, "", 405),
         ("GET", "/nope", None, "", 404),

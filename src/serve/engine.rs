@@ -281,6 +281,14 @@ impl Engine {
     /// command that ends it, or an error.
     fn run_once(&mut self) -> Next {
         let cont = self.resume.take();
+        // a new patch whose run is shorter than the time reached (a file
+        // reloaded with another duration): its run is over
+        if cont
+            .as_ref()
+            .is_some_and(|c| c.from.t > self.loaded.plan.settings.duration)
+        {
+            return Next::Ended;
+        }
         if cont.as_ref().is_none_or(|c| !c.same_traces) {
             self.status.run += 1;
             self.status.worst_late = 0.0;

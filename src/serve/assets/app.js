@@ -164,8 +164,12 @@ function drawGraph() {
       const a = pos[s.from];
       const q = port(e, s.field, b);
       let d, cls = "edge";
-      if (!a) {
-        // the machine's references: a short stub with its name
+      if (!a && s.field === "ic") {
+        // the machine's references: a short stub with its name (from
+        // above into an IC)
+        wires.appendChild(el("text", { class: "ref", x: q.x - 30, y: q.y - 12 }, s.from));
+        d = `M${q.x},${q.y - 12} L${q.x},${q.y}`;
+      } else if (!a) {
         wires.appendChild(el("text", { class: "ref", x: q.x - 34, y: q.y + 3 }, s.from));
         d = `M${q.x - 12},${q.y} L${q.x},${q.y}`;
       } else if (back.has(s.from + "\u0000" + e.id) || a.x >= q.x) {
