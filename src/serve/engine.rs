@@ -227,8 +227,8 @@ impl Engine {
                 Mode::Op => !self.status.done || self.resume.is_some(),
                 Mode::Hold => self.resume.is_some(),
             };
-            match self.status.mode {
-                _ if go => match self.run_once() {
+            if go {
+                match self.run_once() {
                     Next::Quit => return,
                     Next::Again => {}
                     Next::Ended => {
@@ -236,21 +236,20 @@ impl Engine {
                             self.status.done = true;
                         }
                     }
-                },
-                _ => {
-                    if self.status.mode == Mode::Ic {
-                        self.show_ic();
-                    }
-                    self.publish_status();
-                    // wait for the next command
-                    match self.rx.recv() {
-                        Ok(c) => {
-                            if !self.command(c) {
-                                return;
-                            }
+                }
+            } else {
+                if self.status.mode == Mode::Ic {
+                    self.show_ic();
+                }
+                self.publish_status();
+                // wait for the next command
+                match self.rx.recv() {
+                    Ok(c) => {
+                        if !self.command(c) {
+                            return;
                         }
-                        Err(_) => return,
                     }
+                    Err(_) => return,
                 }
             }
         }

@@ -7,11 +7,15 @@
 //! it with the [`Pacer`](crate::exec::pacer::Pacer) and obeys commands sent
 //! through a channel.
 //!
-//! The server reads and writes only the patch file it was started with: no
-//! request names a file, and a URL with a query string or an unknown path is
-//! refused. Edits are made on the text in memory (`edit::apply`, the same
-//! diagnostics as `anacomp check`); **Save** writes it back atomically and
-//! refuses (409) when the file changed on disk since it was loaded.
+//! The server reads and writes only the patch file it was started with (and
+//! reads once the `--sheet` it was given): no request names a file, and a URL
+//! with a query string or an unknown path is refused. Edits are made on the
+//! text in memory (`edit::apply`, the same diagnostics as `anacomp check`)
+//! and take effect on the running machine (the run goes on from its time and
+//! state, [`Executor::resume`](crate::exec::Executor::resume)); **Save**
+//! writes the text back atomically and refuses (409) when the file changed on
+//! disk since it was loaded; **Reload** reads the file again, discarding or
+//! re-making the edits.
 //!
 //! Endpoints:
 //!

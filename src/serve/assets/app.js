@@ -298,8 +298,10 @@ function drawEditor() {
     b.addEventListener("click", () => edit({ op: "connect", id: e.id, from: from.value, gain: Number(gain.value) }));
     wrap.appendChild(from); wrap.appendChild(el("span", {}, " × ")); wrap.appendChild(gain); wrap.appendChild(b);
     box.appendChild(field("new input", "inputs", wrap));
-  } else {
-    for (const s of e.sources) box.appendChild(field(s.field, s.field, el("code", {}, s.from)));
+  }
+  // the other sources (a comparator's contacts, a multiplier's operands...)
+  for (const s of e.sources) {
+    if (!s.field.startsWith("inputs") && s.field !== "ic") box.appendChild(field(s.field, s.field, el("code", {}, s.from)));
   }
   showProblems();
 }
@@ -357,16 +359,27 @@ function clearProblems() {
   document.querySelectorAll(".field.bad, tr.badpot").forEach((e) => e.classList.remove("bad", "badpot"));
 }
 
+// a diagnostic as shown beside its field: the message and where in the file
+const where = (d) => d.message + (d.line ? ` (line ${d.line}, col ${d.col})` : "");
+
 // the diagnostics at their element: the pot's row, the editor's field
 function showProblems() {
   for (const d of problems) {
     const id = d.element || "";
     const cell = document.querySelector(`#pot-${CSS.escape(id)} .err`);
-    if (cell && (d.field === "setting" || !d.field)) { cell.textContent = d.message; cell.parentElement.classList.add("badpot"); }
+    if (cell && (d.field === "setting" || !d.field)) {
+      cell.textContent = where(d);
+      cell.title = d.text;
+      cell.parentElement.classList.add("badpot");
+    }
     if (id === selected) {
       const f = document.querySelector(`#editor [data-field="${CSS.escape(d.field || "")}"]`) ||
         document.querySelector(`#editor [data-field=""]`);
-      if (f) { f.classList.add("bad"); f.querySelector(".err").textContent = d.message; }
+      if (f) {
+        f.classList.add("bad");
+        f.querySelector(".err").textContent = where(d);
+        f.title = d.text;
+      }
     }
   }
 }
