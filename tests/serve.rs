@@ -929,6 +929,40 @@ fn a_remote_address_needs_allow_remote() {
 }
 
 #[test]
+fn the_built_in_patch_runs_and_edits_but_has_no_file_to_save_or_reload() {
+    let server = Server::start(&Config {
+        patch: None,
+        bind: "127.0.0.1:0".parse().unwrap(),
+        allow_remote: false,
+        speed: 20.0,
+        sheet: None,
+    })
+    .unwrap();
+    let addr = server.addr();
+    let post = |path: &str, body: &str| request(addr, "POST", path, Some("application/json"), body);
+    let v = json(&request(addr, "GET", "/api/patch", None, "").1);
+    assert_eq!(
+        (&v["saveable"], &v["file"]),
+        (&Value::Bool(false), &Value::Null)
+    );
+    assert_eq!(v["text"], PATCH);
+    let (code, body) = post(
+        "/api/set",
+        r#"{"id": "P_X0", "field": "setting", "value": 0.5}"#,
+    );
+    assert_eq!(code, 200, "{body}");
+    for path in ["/api/save", "/api/reload"] {
+        let (code, body) = post(path, "{}");
+        assert_eq!(code, 409, "{path}: {body}");
+        assert!(
+            json(&body)["error"].as_str().unwrap().contains("no file"),
+            "{body}"
+        );
+    }
+    server.stop();
+}
+
+#[test]
 fn an_invalid_patch_file_does_not_start() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("bad.ron");

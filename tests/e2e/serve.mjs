@@ -59,6 +59,12 @@ async function main() {
   await until(`["I1", "I2"].every((id) => document.querySelector('#graph g[data-id="' + id + '"] rect')) && !document.querySelector('#graph g[data-id="INV"] rect')`,
     "integrators carry the capacitor mark, the inverter not");
   await until(`document.querySelectorAll("#graph path.edge").length >= 8 && document.querySelectorAll("#graph path.edge.back").length >= 1`, "wires, with the feedback paths marked");
+  await click("#zoom-fit");
+  await until(`Number(document.querySelector("#graph").getAttribute("width")) <= document.querySelector("#graphbox").clientWidth`, "the diagram fits its box on request");
+  const w = await js(`Number(document.querySelector("#graph").getAttribute("width"))`);
+  await click("#zoom-in");
+  await until(`Number(document.querySelector("#graph").getAttribute("width")) > ${w}`, "and zooms in");
+  await js(`setZoom(1)`);
   await until(`document.querySelectorAll("#static tr").length === 8`, "the static check table");
   await until(`document.querySelector("#scaling").textContent.includes("±1 m") && document.querySelector("#scaling").textContent.includes("βt = 1")`,
     "the scaling: each trace's factor and full scale, the time scale");

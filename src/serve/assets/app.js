@@ -14,6 +14,8 @@ let fps = 0;          // frames received in the last second
 let lastStatus = null;
 let fpsBase = 0;
 let drawPending = false;
+let zoom = 1;         // the diagram's scale
+let graphSize = { W: 300, H: 200 };
 
 function msg(text, bad) { $("msg").textContent = text || ""; $("msg").style.color = bad ? "#f88" : "#ffb"; }
 
@@ -227,9 +229,19 @@ function drawGraph() {
     g.addEventListener("click", () => select(e.id));
     svg.appendChild(g);
   }
-  svg.setAttribute("width", Math.max(W, 300));
-  svg.setAttribute("height", Math.max(H, 200));
-  svg.setAttribute("viewBox", `0 0 ${Math.max(W, 300)} ${Math.max(H, 200)}`);
+  W = Math.max(W, 300); H = Math.max(H, 200);
+  graphSize = { W, H };
+  svg.setAttribute("width", W * zoom);
+  svg.setAttribute("height", H * zoom);
+  svg.setAttribute("viewBox", `0 0 ${W} ${H}`);
+}
+
+// the diagram's zoom: 1 is its natural size; "fit" shows it whole
+function setZoom(z) {
+  zoom = Math.min(2, Math.max(0.1, z));
+  const svg = $("graph");
+  svg.setAttribute("width", graphSize.W * zoom);
+  svg.setAttribute("height", graphSize.H * zoom);
 }
 
 // ---------------------------------------------------------------------------
@@ -632,6 +644,9 @@ $("save").addEventListener("click", async () => {
   if (r.ok) loadPatch();
 });
 $("reload-discard").addEventListener("click", () => reload(false));
+$("zoom-in").addEventListener("click", () => setZoom(zoom * 1.25));
+$("zoom-out").addEventListener("click", () => setZoom(zoom / 1.25));
+$("zoom-fit").addEventListener("click", () => setZoom(Math.min(1, ($("graphbox").clientWidth - 4) / graphSize.W)));
 $("reload-keep").addEventListener("click", () => reload(true));
 // the frame rate over the last second, and the status line's time
 setInterval(() => { fps = frames - fpsBase; fpsBase = frames; }, 1000);
