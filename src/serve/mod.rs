@@ -7,11 +7,15 @@
 //! it with the [`Pacer`](crate::exec::pacer::Pacer) and obeys commands sent
 //! through a channel.
 //!
-//! The server reads and writes only the patch file it was started with: no
-//! request names a file, and a URL with a query string or an unknown path is
-//! refused. Edits are made on the text in memory (`edit::apply`, the same
-//! diagnostics as `anacomp check`); **Save** writes it back atomically and
-//! refuses (409) when the file changed on disk since it was loaded.
+//! The server reads and writes only the patch file it was started with (and
+//! reads once the `--sheet` it was given): no request names a file, and a URL
+//! with a query string or an unknown path is refused. Edits are made on the
+//! text in memory (`edit::apply`, the same diagnostics as `anacomp check`)
+//! and take effect on the running machine (the run goes on from its time and
+//! state, [`Executor::resume`](crate::exec::Executor::resume)); **Save**
+//! writes the text back atomically and refuses (409) when the file changed on
+//! disk since it was loaded; **Reload** reads the file again, discarding or
+//! re-making the edits.
 //!
 //! Endpoints:
 //!
@@ -20,10 +24,12 @@
 //! | GET | `/`, `/app.js`, `/style.css` | the page |
 //! | GET | `/api/patch` | the patch as JSON, with its text |
 //! | GET | `/api/static` | the static check (IC mode at t = 0) |
+//! | GET | `/api/scaling` | the scaling report (with `--sheet`) |
 //! | GET | `/api/events` | SSE: `status` and `frame` events |
 //! | POST | `/api/control` | `{"mode": "ic"\|"op"\|"hold"}`, `{"speed": X}`, `{"repetitive": B}` |
-//! | POST | `/api/set` | `{"id", "field", "value"}` or `{"edits": [...]}` |
+//! | POST | `/api/set` | `{"id", "field", "value"}`, `{"op": "connect"\|"disconnect", "id", "from", "gain"}` or `{"edits": [...]}` |
 //! | POST | `/api/save` | write the patch file |
+//! | POST | `/api/reload` | re-read the patch file, `{"keep_edits": B}` |
 
 pub mod engine;
 mod http;
@@ -52,6 +58,23 @@ pub struct Config {
     pub allow_remote: bool,
     /// Initial speed factor.
     pub speed: f64,
+    /// The scaling sheet the patch was scaled by, for the page's scaling
+    /// report (`anacomp explain`); read once at start, with the unscaled
+    /// patch it names, and never written.
+    pub sheet: Option<PathBuf>,
+}
+
+/// The scaling report of the served patch, from its sheet.
+struct Scaling {
+    /// The sheet's file name.
+    sheet: String,
+    /// `anacomp explain SHEET`, as text.
+    explain: String,
+    /// One line: elements, additions, pot rounding, loops.
+    summary: String,
+    /// The scaled patch's elements as the sheet makes them: the page says
+    /// when the served patch no longer has them (edited since).
+    elements: crate::patch::Elements,
 }
 
 /// Why the server could not start.
@@ -86,6 +109,9 @@ struct Doc {
     loaded: Arc<Loaded>,
     /// Whether `text` differs from `disk`.
     dirty: bool,
+    /// The edits made since the file was loaded or saved (a reload that
+    /// keeps them makes them again on the file's new text).
+    edits: Vec<crate::patch::edit::Edit>,
 }
 
 /// What the request handlers share.
@@ -93,6 +119,8 @@ struct Shared {
     doc: Mutex<Doc>,
     hub: Arc<Hub>,
     cmd: Mutex<Sender<Command>>,
+    /// The scaling report, with `--sheet`.
+    scaling: Option<Scaling>,
     /// Host header values accepted (DNS-rebinding guard on loopback); none:
     /// any (with `--allow-remote`).
     hosts: Option<Vec<String>>,
@@ -136,6 +164,21 @@ impl Server {
             None => (DEFAULT_PATCH.to_string(), None),
         };
         let loaded = Arc::new(load_text(&text, cfg.patch.as_deref())?);
+        let scaling = match &cfg.sheet {
+            None => None,
+            Some(sheet) => {
+                let s = crate::scaling::scale_file(sheet)?;
+                Some(Scaling {
+                    sheet: sheet
+                        .file_name()
+                        .map(|n| n.to_string_lossy().into_owned())
+                        .unwrap_or_default(),
+                    explain: crate::scaling::explain(&s.report, crate::scaling::Format::Text),
+                    summary: s.report.summary(),
+                    elements: s.patch.elements,
+                })
+            }
+        };
         let http = tiny_http::Server::http(cfg.bind).map_err(|e| ServeError::Bind {
             addr: cfg.bind,
             msg: e.to_string(),
@@ -160,12 +203,14 @@ impl Server {
             doc: Mutex::new(Doc {
                 path: cfg.patch.clone(),
                 dirty: false,
+                edits: Vec::new(),
                 text,
                 disk,
                 loaded: Arc::clone(&loaded),
             }),
             hub: Arc::clone(&hub),
             cmd: Mutex::new(tx),
+            scaling,
             hosts,
         });
         let speed = cfg.speed;
