@@ -9,6 +9,7 @@
 
 pub mod imperfect;
 pub mod program;
+mod tape;
 
 pub use program::*;
 

@@ -13,6 +13,7 @@
 //! continuous function that is non-negative while the mode is right. A guard
 //! going negative is an event, located in time by the executor.
 
+use super::tape::Tape;
 use crate::patch::FixedFunction;
 
 /// A signal slot index.
@@ -296,6 +297,9 @@ pub struct Workspace {
     hg_res: Vec<f64>,
     hg_jac: Vec<f64>,
     hg_step: Vec<f64>,
+    /// The ideal machine's tape ([`Tape`]); `None` on an imperfect or
+    /// saturating machine, or for a program whose tables are inconsistent.
+    pub(super) tape: Option<Tape>,
 }
 
 /// Newton's iteration limit for the high-gain amplifiers.
@@ -330,7 +334,13 @@ impl Program {
             hg_res: vec![0.0; h],
             hg_jac: vec![0.0; h * h],
             hg_step: vec![0.0; h],
+            tape: if self.ideal() { Tape::new(self) } else { None },
         }
+    }
+
+    /// Whether the machine is ideal: no imperfections, no saturation.
+    fn ideal(&self) -> bool {
+        self.imperfect.is_none() && !self.realistic
     }
 
     /// The index of the comparator that is sliding, if any.
@@ -369,12 +379,34 @@ impl Program {
         guards: bool,
     ) -> bool {
         ws.fault = None;
+        // the common case: an ideal machine's tape, no slide, no implicit
+        // equations; the signals are computed in place
+        if let Some(tape) = &ws.tape {
+            if self.ideal() && self.high_gains.is_empty() && tape.sliding(&ws.modes).is_none() {
+                sig_refs(self.reference, &mut ws.sig);
+                ws.passes += 1;
+                tape.pass(
+                    self,
+                    x,
+                    operate,
+                    &ws.modes,
+                    ws.alpha,
+                    &mut ws.fault,
+                    &mut ws.sig,
+                    dx,
+                );
+                if guards {
+                    tape.guards(self, &ws.sig, &ws.modes, ws.sdot, &mut ws.guards);
+                }
+                return ws.fault.is_none();
+            }
+        }
         match self.sliding(ws) {
             None => {
                 let mut sig = std::mem::take(&mut ws.sig);
                 self.pass(x, operate, ws, &mut sig, dx);
                 if guards {
-                    self.guards_into(&sig, ws);
+                    self.guards_into(&sig, &ws.modes, ws.sdot, &mut ws.guards);
                 }
                 ws.sig = sig;
             }
@@ -425,7 +457,7 @@ impl Program {
         ws.alpha = alpha;
         ws.sdot = (sp, sm);
         if guards {
-            self.guards_into(&sig, ws);
+            self.guards_into(&sig, &ws.modes, ws.sdot, &mut ws.guards);
         }
         ws.sig = sig;
         ws.sig2 = sig2;
@@ -466,26 +498,38 @@ impl Program {
         (s1 - s0) / delta
     }
 
-    /// `Σ gain · sig[slot]` over a span of terms.
+    /// `Σ gain · sig[slot]` over a span of terms, added left to right from
+    /// `−0.0` (as `Iterator::sum` does; the tape's summers add the same way).
     #[inline]
     pub fn sum(&self, terms: Span, sig: &[f64]) -> f64 {
         self.terms[terms.range()]
             .iter()
-            .map(|t| t.gain * sig[t.slot as usize])
-            .sum()
+            .fold(-0.0, |acc, t| acc + t.gain * sig[t.slot as usize])
     }
 
     /// One pass: references and states into `sig`, the high-gain solve,
     /// every instruction, the integrators' derivatives.
     fn pass(&self, x: &[f64], operate: bool, ws: &mut Workspace, sig: &mut [f64], dx: &mut [f64]) {
-        sig[0] = self.reference;
-        sig[1] = -self.reference;
+        sig_refs(self.reference, sig);
         // The ideal machine (no imperfections, no saturation) is the common
         // case: its loops skip the per-element checks, computing the same
         // values as the general loops, which are kept out of line so that
         // the ideal pass stays small.
-        if self.imperfect.is_some() || self.realistic {
+        if !self.ideal() {
             return self.pass_general(x, operate, ws, sig, dx);
+        }
+        if let (Some(tape), true) = (&ws.tape, self.high_gains.is_empty()) {
+            ws.passes += 1;
+            return tape.pass(
+                self,
+                x,
+                operate,
+                &ws.modes,
+                ws.alpha,
+                &mut ws.fault,
+                sig,
+                dx,
+            );
         }
         for (integ, &v) in self.integrators.iter().zip(x) {
             sig[integ.out as usize] = v;
@@ -551,12 +595,15 @@ impl Program {
     /// Execute the tape once (high-gain outputs already in `sig`).
     fn run_ops(&self, ws: &mut Workspace, sig: &mut [f64]) {
         ws.passes += 1;
-        if self.imperfect.is_some() || self.realistic {
+        if !self.ideal() {
             return self.run_ops_general(ws, sig);
+        }
+        if let Some(tape) = &ws.tape {
+            return tape.run_ops(self, &ws.modes, ws.alpha, &mut ws.fault, sig);
         }
         // the ideal machine: each output is the element's value
         for op in &self.ops {
-            let (out, v) = self.op_value(op, ws, sig);
+            let (out, v) = self.op_value(op, &ws.modes, ws.alpha, &mut ws.fault, sig);
             sig[out as usize] = v;
         }
     }
@@ -566,7 +613,7 @@ impl Program {
     fn run_ops_general(&self, ws: &mut Workspace, sig: &mut [f64]) {
         let r = self.reference;
         for op in &self.ops {
-            let (out, v) = self.op_value(op, ws, sig);
+            let (out, v) = self.op_value(op, &ws.modes, ws.alpha, &mut ws.fault, sig);
             // an imperfect amplifier adds its offset and noise
             let v = match &self.imperfect {
                 Some(im) if self.saturates[out as usize] => {
@@ -585,9 +632,17 @@ impl Program {
     }
 
     /// One instruction's output slot and its ideal value (before offsets
-    /// and saturation); a domain error is noted in `ws.fault`.
+    /// and saturation), with the switches in `modes` (`alpha` the sliding
+    /// comparator's weight); a domain error is noted in `fault`.
     #[inline(always)]
-    fn op_value(&self, op: &Op, ws: &mut Workspace, sig: &[f64]) -> (Slot, f64) {
+    pub(super) fn op_value(
+        &self,
+        op: &Op,
+        modes: &[u8],
+        alpha: f64,
+        fault: &mut Option<EvalFault>,
+        sig: &[f64],
+    ) -> (Slot, f64) {
         let r = self.reference;
         match *op {
             Op::Sum { out, terms } => (out, -self.sum(terms, sig)),
@@ -602,8 +657,7 @@ impl Program {
             } => {
                 let d = sig[den as usize];
                 if d <= 0.0 {
-                    ws.fault
-                        .get_or_insert(EvalFault::Domain { element, value: d });
+                    fault.get_or_insert(EvalFault::Domain { element, value: d });
                 }
                 // a finite stand-in: the run stops on the fault
                 let d = if d > 0.0 { d } else { f64::EPSILON * r };
@@ -617,8 +671,7 @@ impl Program {
             } => {
                 let v = sig[input as usize];
                 if v < 0.0 {
-                    ws.fault
-                        .get_or_insert(EvalFault::Domain { element, value: v });
+                    fault.get_or_insert(EvalFault::Domain { element, value: v });
                 }
                 (out, -(r * v.max(0.0)).sqrt())
             }
@@ -636,8 +689,7 @@ impl Program {
                     FixedFunction::Cos => r * (std::f64::consts::PI * v / r).cos(),
                     FixedFunction::Log => {
                         if v <= 0.0 {
-                            ws.fault
-                                .get_or_insert(EvalFault::Domain { element, value: v });
+                            fault.get_or_insert(EvalFault::Domain { element, value: v });
                         }
                         r * (v.max(f64::MIN_POSITIVE) / r).log10()
                     }
@@ -646,20 +698,22 @@ impl Program {
                 };
                 (out, y)
             }
-            Op::Switched { out, switch } => (out, self.switched(switch as usize, ws, sig)),
+            Op::Switched { out, switch } => {
+                let i = switch as usize;
+                (out, self.switched(i, modes[i], alpha, sig))
+            }
         }
     }
 
     /// A switched element's output in its frozen mode.
     #[inline(always)]
-    fn switched(&self, i: usize, ws: &Workspace, sig: &[f64]) -> f64 {
-        let mode = ws.modes[i];
+    fn switched(&self, i: usize, mode: u8, alpha: f64, sig: &[f64]) -> f64 {
         match &self.switches[i].kind {
             SwitchKind::Comparator { hi, lo, .. } => match mode {
                 1 => sig[*hi as usize],
                 0 => sig[*lo as usize],
                 // Sliding is evaluated as the two sides, never in mode 2.
-                _ => ws.alpha * sig[*hi as usize] + (1.0 - ws.alpha) * sig[*lo as usize],
+                _ => alpha * sig[*hi as usize] + (1.0 - alpha) * sig[*lo as usize],
             },
             SwitchKind::Dfg { input, points } => {
                 let p = &self.points[points.range()];
@@ -698,43 +752,55 @@ impl Program {
     }
 
     /// Each switch's guard: non-negative while its mode is right.
-    fn guards_into(&self, sig: &[f64], ws: &mut Workspace) {
+    fn guards_into(&self, sig: &[f64], modes: &[u8], sdot: (f64, f64), guards: &mut [f64]) {
         let hyst = self.imperfect.as_ref().map_or(0.0, |im| im.hysteresis);
-        for (i, sw) in self.switches.iter().enumerate() {
-            let mode = ws.modes[i];
-            ws.guards[i] = match &sw.kind {
-                // with hysteresis the relay holds until the sum passes ∓h
-                SwitchKind::Comparator { terms, .. } => match mode {
-                    1 => self.sum(*terms, sig) + hyst,
-                    0 => hyst - self.sum(*terms, sig),
-                    // Sliding holds while both sides attract.
-                    _ => (-ws.sdot.0).min(ws.sdot.1),
-                },
-                SwitchKind::Dfg { input, points } => {
-                    let (lower, upper) = dfg_edges(
-                        &self.points[points.range()],
-                        mode as usize,
-                        sig[*input as usize],
-                    );
-                    lower.min(upper)
+        for (i, g) in guards.iter_mut().enumerate().take(self.switches.len()) {
+            *g = self.guard(i, sig, modes[i], sdot, hyst);
+        }
+    }
+
+    /// Switch `i`'s guard in `mode`, with the relays' hysteresis `hyst`
+    /// (`sdot`: the sliding comparator's rates on its two sides).
+    pub(super) fn guard(
+        &self,
+        i: usize,
+        sig: &[f64],
+        mode: u8,
+        sdot: (f64, f64),
+        hyst: f64,
+    ) -> f64 {
+        match &self.switches[i].kind {
+            // with hysteresis the relay holds until the sum passes ∓h
+            SwitchKind::Comparator { terms, .. } => match mode {
+                1 => self.sum(*terms, sig) + hyst,
+                0 => hyst - self.sum(*terms, sig),
+                // Sliding holds while both sides attract.
+                _ => (-sdot.0).min(sdot.1),
+            },
+            SwitchKind::Dfg { input, points } => {
+                let (lower, upper) = dfg_edges(
+                    &self.points[points.range()],
+                    mode as usize,
+                    sig[*input as usize],
+                );
+                lower.min(upper)
+            }
+            SwitchKind::Limiter { input, lo, hi } | SwitchKind::DeadZone { input, lo, hi } => {
+                let v = sig[*input as usize];
+                match mode {
+                    0 => lo - v,
+                    2 => v - hi,
+                    _ => (v - lo).min(hi - v),
                 }
-                SwitchKind::Limiter { input, lo, hi } | SwitchKind::DeadZone { input, lo, hi } => {
-                    let v = sig[*input as usize];
-                    match mode {
-                        0 => lo - v,
-                        2 => v - hi,
-                        _ => (v - lo).min(hi - v),
-                    }
+            }
+            SwitchKind::Abs { input } | SwitchKind::SignedRoot { input, .. } => {
+                let v = sig[*input as usize];
+                if mode == 1 {
+                    v
+                } else {
+                    -v
                 }
-                SwitchKind::Abs { input } | SwitchKind::SignedRoot { input, .. } => {
-                    let v = sig[*input as usize];
-                    if mode == 1 {
-                        v
-                    } else {
-                        -v
-                    }
-                }
-            };
+            }
         }
     }
 
@@ -941,6 +1007,13 @@ impl Program {
             *r = self.sum(g.terms, sig);
         }
     }
+}
+
+/// The references into their slots, `+REF` and `−REF`.
+#[inline(always)]
+fn sig_refs(reference: f64, sig: &mut [f64]) {
+    sig[0] = reference;
+    sig[1] = -reference;
 }
 
 /// How far input `v` is inside segment `k` of breakpoints `p`: (above its
