@@ -79,6 +79,15 @@ enum Ins {
         switch: u32,
         r: f64,
     },
+    /// A diode function generator: segment `mode` of `points[start..end]`
+    /// (at least two breakpoints).
+    Dfg {
+        out: Slot,
+        input: Slot,
+        switch: u32,
+        start: u32,
+        end: u32,
+    },
     /// `others[index]`, evaluated by [`Program::op_value`].
     Other { index: u32 },
 }
@@ -122,6 +131,7 @@ pub(super) struct Tape {
     consts: Vec<(Slot, f64)>,
     ins: Vec<Ins>,
     terms: Vec<Term>,
+    points: Vec<(f64, f64)>,
     others: Vec<Op>,
     derivs: Vec<Deriv>,
     deriv_terms: Vec<Term>,
@@ -246,6 +256,7 @@ impl Tape {
             consts: consts.iter().map(|&(_, out, v)| (out, v)).collect(),
             ins: Vec::with_capacity(ops.len()),
             terms: Vec::new(),
+            points: Vec::new(),
             others: Vec::new(),
             derivs: Vec::with_capacity(prog.integrators.len()),
             deriv_terms: Vec::new(),
@@ -351,6 +362,22 @@ impl Tape {
                     switch,
                     r,
                 },
+                SwitchKind::Dfg { input, points } => {
+                    match prog.points.get(points.start as usize..points.end as usize) {
+                        Some(p) if p.len() >= 2 => {
+                            let start = self.points.len() as u32;
+                            self.points.extend_from_slice(p);
+                            Ins::Dfg {
+                                out,
+                                input,
+                                switch,
+                                start,
+                                end: self.points.len() as u32,
+                            }
+                        }
+                        _ => self.other(op),
+                    }
+                }
                 _ => self.other(op),
             },
             Op::Root { .. } | Op::Func { .. } => self.other(op),
@@ -378,6 +405,7 @@ impl Tape {
     /// there), every element, the integrators' derivatives into `dx`
     /// (zero unless `operate`), as [`Program`]'s ideal pass computes them.
     #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
     pub(super) fn pass(
         &self,
         prog: &Program,
@@ -503,6 +531,20 @@ impl Tape {
                         -(r * (-v).max(0.0)).sqrt()
                     };
                     s.set(out, y);
+                }
+                Ins::Dfg {
+                    out,
+                    input,
+                    switch,
+                    start,
+                    end,
+                } => {
+                    // as `Program::switched`
+                    let p = &self.points[start as usize..end as usize];
+                    let k = (mode(modes, switch) as usize).min(p.len() - 2);
+                    let (x0, y0) = p[k];
+                    let (x1, y1) = p[k + 1];
+                    s.set(out, y0 + (s.get(input) - x0) * (y1 - y0) / (x1 - x0));
                 }
                 Ins::Other { index } => self.run_other(prog, index, modes, alpha, fault, s),
             }
