@@ -889,15 +889,15 @@ impl<'p> Executor<'p> {
     /// `k[base]` = f(t + h/2, x + h/2·f), `k[base+1]` = f(t + h/2, x + h/2·k[base]),
     /// `k[base+2]` = f(t + h, x + h·k[base+1]).
     fn rk4_stages(&mut self, h: f64, base: usize) -> Result<(), RunError> {
-        let n = self.x.len();
         for (s, c) in [0.5, 0.5, 1.0].into_iter().enumerate() {
-            for i in 0..n {
-                let d = if s == 0 {
-                    self.f[i]
-                } else {
-                    self.k[base + s - 1][i]
-                };
-                self.xi[i] = self.x[i] + c * h * d;
+            let d = if s == 0 {
+                &self.f
+            } else {
+                &self.k[base + s - 1]
+            };
+            // zipped slices: no bounds checks
+            for (xi, (x, d)) in self.xi.iter_mut().zip(self.x.iter().zip(d)) {
+                *xi = x + c * h * d;
             }
             self.eval_stage(self.t + c * h)?;
             std::mem::swap(&mut self.k[base + s], &mut self.fi);
@@ -913,12 +913,11 @@ impl<'p> Executor<'p> {
             Solver::Rk4 { .. } => {
                 self.rk4_stages(h, 0)?;
                 let w = RK4_WEIGHTS;
+                // every vector sliced to n: no bounds checks
+                let (x, f, xn) = (&self.x[..n], &self.f[..n], &mut self.xn[..n]);
+                let (k0, k1, k2) = (&self.k[0][..n], &self.k[1][..n], &self.k[2][..n]);
                 for i in 0..n {
-                    self.xn[i] = self.x[i]
-                        + h * (w[0] * self.f[i]
-                            + w[1] * self.k[0][i]
-                            + w[2] * self.k[1][i]
-                            + w[3] * self.k[2][i]);
+                    xn[i] = x[i] + h * (w[0] * f[i] + w[1] * k0[i] + w[2] * k1[i] + w[3] * k2[i]);
                 }
                 self.eval(Buf::New, self.t + h)?;
                 Ok(true)
@@ -1226,6 +1225,10 @@ impl<'p> Executor<'p> {
 
     fn check_divergence(&self) -> Result<(), RunError> {
         let limit = DIVERGENCE * self.prog.reference.max(1.0);
+        // the common case, every state finite and within the limit
+        if self.x.iter().all(|v| v.abs() <= limit) {
+            return Ok(());
+        }
         let mut worst = (0usize, 0.0f64);
         for (i, v) in self.x.iter().enumerate() {
             let size = if v.is_finite() {
