@@ -134,6 +134,9 @@ pub(super) struct Tape {
     points: Vec<(f64, f64)>,
     others: Vec<Op>,
     derivs: Vec<Deriv>,
+    /// When every integrator has one input (the common case), those
+    /// inputs, for a loop without the dispatch on `Deriv`.
+    deriv_ones: Option<Vec<Term>>,
     deriv_terms: Vec<Term>,
     guards: Vec<Guard>,
     /// The comparators' switch indices (those that can slide).
@@ -259,6 +262,7 @@ impl Tape {
             points: Vec::new(),
             others: Vec::new(),
             derivs: Vec::with_capacity(prog.integrators.len()),
+            deriv_ones: None,
             deriv_terms: Vec::new(),
             guards: Vec::with_capacity(n_switches),
             comparators: Vec::new(),
@@ -287,6 +291,14 @@ impl Tape {
                 }
             });
         }
+        tape.deriv_ones = tape
+            .derivs
+            .iter()
+            .map(|d| match *d {
+                Deriv::One(t) => Some(t),
+                _ => None,
+            })
+            .collect();
         for (i, sw) in prog.switches.iter().enumerate() {
             tape.guards.push(match &sw.kind {
                 SwitchKind::Comparator { terms, .. } => {
@@ -422,6 +434,13 @@ impl Tape {
             s.set(slot, v);
         }
         self.run(prog, modes, alpha, fault, &mut s);
+        if let (Some(ones), true) = (&self.deriv_ones, operate) {
+            for (d, t) in dx.iter_mut().zip(ones) {
+                // as below
+                *d = 0.0 - t.gain * s.get(t.slot);
+            }
+            return;
+        }
         for (d, deriv) in dx.iter_mut().zip(&self.derivs) {
             *d = if operate {
                 let acc = match *deriv {
