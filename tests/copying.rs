@@ -474,3 +474,210 @@ fn template_families_for_any_points_match_the_figures() {
             .is_err()
     );
 }
+
+// ---------------------------------------------------------------------------
+// Supply pulsation (6.5, Figure 35) and turbulent leakage (§6.6, Figure 42)
+
+/// Largest |z_a − z_b| (in) of two direct runs on the same samples.
+fn z_apart(
+    a: &anacomp::copying::direct::DirectRun,
+    b: &anacomp::copying::direct::DirectRun,
+) -> f64 {
+    a.z.iter()
+        .zip(&b.z)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn patch_agrees_with_the_direct_model_with_supply_pulsation() {
+    // The same tolerance as the other agreement tests (check_agreement):
+    // the pulsation adds a second sine generator to the patch, integrated
+    // at the patch's rtol 1e-8 like the first (its amplitude and phase are
+    // then good to ~1e-7 after 800 periods at 1000 rad/s, which moves z by
+    // ε0 times that of a pressure change, far below 1e-6 in), while the
+    // direct model evaluates sin ωf0 t exactly. The pulsation must move z
+    // by far more than the tolerance, or the test could not fail.
+    let base = &default_run().direct;
+    for (wf0, u, w) in [
+        (100.0, DEFAULT_U, DEFAULT_OMEGA_HAT),
+        (1000.0, DEFAULT_U, DEFAULT_OMEGA_HAT),
+        (1000.0, 0.01, Params::default().omega_n()),
+    ] {
+        let mut p = Params::default();
+        p.set("eps0", 0.05).unwrap();
+        p.set("omega_f0", wf0).unwrap();
+        let r = reproduce::reproduce(&p, u, w).unwrap();
+        let moved = z_apart(&r.direct, base);
+        println!("ε0 = 0.05, ωf0 = {wf0} rad/s: the pulsation moves z by up to {moved:.2e} in");
+        assert!(moved > 1e-5, "{moved}");
+        // the patch has the generator, and its max_step follows the faster one
+        let patch = unscaled::unscaled_patch(&p, u, w).unwrap();
+        assert!(patch.elements.0.iter().any(|(id, _)| id == "S0"));
+        check_agreement(&r);
+    }
+}
+
+#[test]
+fn patch_agrees_with_the_direct_model_with_turbulent_leakage() {
+    // As check_agreement. The root's corner at P1 = P2 is an event in both
+    // models (the direct model's guard, the patch's `Sqrt` corner), so no
+    // step straddles it; Ct = 0.05 in⁴/(s·lb^½) leaks about as much as
+    // Appendix V's laminar Cl at |P1 − P2| ≈ 25 psi, and must move z by
+    // far more than the tolerance.
+    let base = &default_run().direct;
+    for (ct, cl, u, w) in [
+        (0.05, 0.01, DEFAULT_U, DEFAULT_OMEGA_HAT),
+        (0.1, 0.0, 0.01, Params::default().omega_n()),
+    ] {
+        let mut p = Params::default();
+        p.set("Ct", ct).unwrap();
+        p.set("Cl", cl).unwrap();
+        let r = reproduce::reproduce(&p, u, w).unwrap();
+        let moved = z_apart(&r.direct, base);
+        let corners = r
+            .direct
+            .events
+            .iter()
+            .filter(|e| e.kind == DirectEvent::LeakageCorner)
+            .count();
+        println!(
+            "Ct = {ct}, Cl = {cl}: z moves by up to {moved:.2e} in; {corners} leakage corners; \
+             {} direct steps",
+            r.direct.stats.steps
+        );
+        assert!(moved > 1e-5, "{moved}");
+        check_agreement(&r);
+    }
+}
+
+#[test]
+fn both_effects_together_agree_and_the_direct_model_converges() {
+    // With both effects at once the direct model still converges with its
+    // tolerance (the √ corner of the leakage is located, not stepped
+    // over): z at rtol 1e-8 within 1e-8 in of rtol 1e-12 (the default
+    // case gives 6e-11 at 1e-8: a factor 100 for the corners), and the
+    // patch agrees as in check_agreement.
+    let mut p = Params::default();
+    for a in ["eps0=0.05", "omega_f0=300", "Ct=0.05"] {
+        p.set_assignment(a).unwrap();
+    }
+    let run = |rtol: f64| {
+        reproduce::direct_run(
+            &p,
+            &Settings {
+                rtol,
+                ..Settings::default()
+            },
+        )
+        .unwrap()
+    };
+    let (fine, coarse) = (run(1e-12), run(1e-8));
+    let dz = z_apart(&fine, &coarse);
+    println!(
+        "both effects: |z(1e-8) − z(1e-12)| ≤ {dz:.2e} in ({} and {} steps)",
+        coarse.stats.steps, fine.stats.steps
+    );
+    assert!(dz < 1e-8, "{dz}");
+    check_agreement(&reproduce::reproduce(&p, DEFAULT_U, DEFAULT_OMEGA_HAT).unwrap());
+}
+
+#[test]
+fn turbulent_leakage_stabilises_like_laminar_leakage() {
+    // §6.6: both leakages stabilise at the cost of accuracy. Stability: at
+    // Cm = 300 (linearly unstable at Appendix V, max Re λ = +8.9 /s) more
+    // of either leakage lowers the largest real part of the linearisation
+    // about steady motion. Accuracy: at Appendix V (Cm = 600, stable; an
+    // unstable run's Δe holds its limit cycle, no merit index) more of
+    // either widens the error zone Δe.
+    use anacomp::analysis::{linearise::state_index, spectrum::stability, state_at, steady_state};
+    let params = |assign: &[&str]| {
+        let mut p = Params::default();
+        for a in assign {
+            p.set_assignment(a).unwrap();
+        }
+        p
+    };
+    let max_re = |assign: &[&str]| {
+        let p = params(assign);
+        let patch = unscaled::unscaled_patch(&p, DEFAULT_U, DEFAULT_OMEGA_HAT).unwrap();
+        let prog = anacomp::compile::compile(&patch).unwrap();
+        let plan = anacomp::exec::RunPlan::from_patch(&patch, &prog).unwrap();
+        let op = state_at(&prog, &plan, 0.5).unwrap();
+        let hold = [state_index(&prog, "Z").unwrap()];
+        let op = steady_state(&prog, &op, &hold).unwrap();
+        let m = stability(&prog, &op).unwrap().max_real;
+        println!("{assign:?}: max Re λ = {m:+.2} /s");
+        m
+    };
+    let delta_e = |assign: &[&str]| {
+        let p = params(assign);
+        let de = reproduce::direct_run(&p, &Settings::default())
+            .unwrap()
+            .merit
+            .delta_e;
+        println!("{assign:?}: Δe = {de:.4e} in");
+        de
+    };
+    let falls = |v: &[f64]| v.windows(2).all(|w| w[1] < w[0]);
+    let laminar: Vec<f64> = ["Cl=0", "Cl=0.01", "Cl=0.02"]
+        .iter()
+        .map(|a| max_re(&["Cm=300", a]))
+        .collect();
+    let turbulent: Vec<f64> = ["Ct=0", "Ct=0.05", "Ct=0.1"]
+        .iter()
+        .map(|a| max_re(&["Cm=300", "Cl=0", a]))
+        .collect();
+    assert!(falls(&laminar), "laminar: max Re λ must fall: {laminar:?}");
+    assert!(
+        falls(&turbulent),
+        "turbulent: max Re λ must fall: {turbulent:?}"
+    );
+    let laminar: Vec<f64> = ["Cl=0", "Cl=0.01", "Cl=0.02"]
+        .iter()
+        .map(|a| -delta_e(&[a]))
+        .collect();
+    let turbulent: Vec<f64> = ["Ct=0", "Ct=0.05", "Ct=0.1"]
+        .iter()
+        .map(|a| -delta_e(&["Cl=0", a]))
+        .collect();
+    assert!(falls(&laminar), "laminar: Δe must grow: {laminar:?}");
+    assert!(falls(&turbulent), "turbulent: Δe must grow: {turbulent:?}");
+}
+
+#[test]
+fn pulsation_and_turbulent_parameters_are_validated() {
+    let mut p = Params::default();
+    // the defaults change nothing: no pulsation, no turbulent leakage
+    assert_eq!((p.eps0, p.omega_f0, p.Ct), (0.0, 0.0, 0.0));
+    assert_eq!(p.supply(1.234), p.Ps);
+    // negative values are refused and change nothing
+    for name in ["eps0", "omega_f0", "Ct"] {
+        let e = p.set(name, -0.1).unwrap_err().to_string();
+        assert!(e.contains(name) && e.contains("≥ 0"), "{e}");
+    }
+    assert_eq!(p, Params::default());
+    // a pulsation needs a frequency
+    p.set("eps0", 0.05).unwrap();
+    let e = p.validate().unwrap_err().to_string();
+    assert!(e.contains("omega_f0") && e.contains("eps0 > 0"), "{e}");
+    assert!(matches!(
+        unscaled::unscaled_patch(&p, DEFAULT_U, DEFAULT_OMEGA_HAT),
+        Err(BuildError::Params(_))
+    ));
+    assert!(reproduce::direct_run(&p, &Settings::default()).is_err());
+    p.set_assignment("ωf0=100").unwrap();
+    p.validate().unwrap();
+    assert!((p.supply(std::f64::consts::PI / 200.0) - 1.05 * p.Ps).abs() < 1e-12);
+    // the supply must stay above the exhaust: Ps(1 − ε0) > Pe (350·0.1 = 35)
+    p.set("eps0", 0.9).unwrap();
+    let e = p.validate().unwrap_err().to_string();
+    assert!(e.contains("eps0") && e.contains("Pe"), "{e}");
+    // the aliases and the unit of Ct
+    let mut q = Params::default();
+    q.set_assignment("epsilon0=0.1").unwrap();
+    q.set_assignment("wf0=50").unwrap();
+    q.set_assignment("C0'=0.02").unwrap();
+    assert_eq!((q.eps0, q.omega_f0, q.Ct), (0.1, 50.0, 0.02));
+    assert_eq!(Params::unit("Ct"), Some("in⁴/(s·lb^½)"));
+}

@@ -20,6 +20,21 @@
 //!   sign of `e_v = aθ`; the switch is an event at `θ = 0`.
 //! - **Signed roots.** A negative radicand (reverse flow) takes
 //!   `sgn(p)·√|p|`; its corner at `p = 0` is an event.
+//! - **Turbulent leakage** (§6.6) `Ct·sgn(P1 − P2)·√|P1 − P2|` has the same
+//!   corner, at `P1 = P2`: an event too (only when `Ct > 0`), so that no
+//!   step straddles it. Near the corner the root's slope is unbounded
+//!   (`√` of a pressure difference that reaches 0 linearly in time goes
+//!   like `√(t₀ − t)`): the error estimate sees that and the step control
+//!   shortens the steps towards the event, which is located on the dense
+//!   output like the others; the solution is continuous there (the right-
+//!   hand side is), and forward-unique (`−sgn(p)√|p|` is decreasing in
+//!   `p`). The convergence and patch tests with `Ct > 0` in
+//!   `tests/copying.rs` measure it.
+//! - **Supply pulsation** (6.5): the supply pressure at the valve is
+//!   `Ps(1 + ε0 sin ωf0 t)` ([`Params::supply`]) wherever the supply enters
+//!   the valve: the radicands of the edges open to it, (2.20) and (2.23),
+//!   and the steady flow force (2.15), which is made of the same two
+//!   metering pressure drops. It is smooth in `t`; nothing to locate.
 //! - **The template input** `x(t)` is piecewise linear: the steps land on
 //!   its breakpoints.
 //!
@@ -94,6 +109,9 @@ struct Aux {
     rad: [f64; 2],
 }
 
+/// Number of guards: friction, flow direction, two radicands, leakage.
+const GUARDS: usize = 5;
+
 /// `sgn(p)·√|p|`.
 fn signed_sqrt(p: f64) -> f64 {
     p.signum() * p.abs().sqrt()
@@ -131,8 +149,10 @@ impl Model<'_> {
             Friction::Forward => (zd, (fn_ - p.Fw) / p.M),
             Friction::Backward => (zd, (fn_ + p.Fw) / p.M),
         };
-        // (2.15) steady flow force
-        let ff = 0.43 * p.W * ev * ((p.Ps - p.Pe) - (p1 - p2));
+        // the supply at the valve, pulsating by (6.5)
+        let ps = p.supply(t);
+        // (2.15) steady flow force: the pressure drops (ps − P1) + (P2 − Pe)
+        let ff = 0.43 * p.W * ev * ((ps - p.Pe) - (p1 - p2));
         // stylus with the valve folded in ((2.13) into (2.17), cos θ = 1)
         let thdd = (p.b * p.Km * (x - x0) + p.b * p.fkm()
             - p.a * p.Fk
@@ -144,24 +164,26 @@ impl Model<'_> {
             / (p.Im + p.ms * p.a * p.a);
         // (2.20)–(2.23), signed roots for reverse flow
         let rad = if m.forward_flow {
-            [p.Ps - p1, p2 - p.Pe]
+            [ps - p1, p2 - p.Pe]
         } else {
-            [p1 - p.Pe, p.Ps - p2]
+            [p1 - p.Pe, ps - p2]
         };
         let g = p.Cd * p.W * ev;
         let k = 2.0 / p.rho;
         let q1 = g * signed_sqrt(k * rad[0]);
         let q2 = g * signed_sqrt(k * rad[1]);
-        // (2.24)–(2.25)
-        let leak = p.Cl * (p1 - p2);
+        // (2.24)–(2.25), laminar and (§6.6) turbulent leakage
+        let leak = p.Cl * (p1 - p2) + p.Ct * signed_sqrt(p1 - p2);
         let dp1 = p.B * (q1 - p.A * dz - leak) / (p.V / 2.0 + p.A * z);
         let dp2 = -p.B * (q2 - p.A * dz - leak) / (p.V / 2.0 - p.A * z);
         ([dz, zdd, thd, thdd, dp1, dp2], Aux { fn_, rad })
     }
 
     /// The guards of mode `m` at `(t, s)`, each non-negative while the mode
-    /// is right: `[friction, flow direction, radicand 1, radicand 2]`.
-    fn guards(&self, t: f64, s: &State, m: &Modes, signs: &[f64; 2]) -> [f64; 4] {
+    /// is right: `[friction, flow direction, radicand 1, radicand 2,
+    /// leakage]`; the leakage's is the constant 1 (never crossed) without
+    /// turbulent leakage.
+    fn guards(&self, t: f64, s: &State, m: &Modes, signs: &[f64; 3]) -> [f64; GUARDS] {
         let p = self.p;
         let aux = self.eval(t, s, m).1;
         let friction = match m.friction {
@@ -170,7 +192,18 @@ impl Model<'_> {
             Friction::Backward => -s[1],
         };
         let flow = if m.forward_flow { s[2] } else { -s[2] };
-        [friction, flow, signs[0] * aux.rad[0], signs[1] * aux.rad[1]]
+        let leak = if p.Ct > 0.0 {
+            signs[2] * (s[4] - s[5])
+        } else {
+            1.0
+        };
+        [
+            friction,
+            flow,
+            signs[0] * aux.rad[0],
+            signs[1] * aux.rad[1],
+            leak,
+        ]
     }
 
     /// The friction mode of a slide at rest (`ż = 0`): stick while the net
@@ -228,6 +261,8 @@ pub enum EventKind {
     FlowReversal,
     /// A radicand changed sign (reverse flow through an edge).
     RootCorner,
+    /// `P1 − P2` changed sign with turbulent leakage (its root's corner).
+    LeakageCorner,
 }
 
 /// A located event.
@@ -348,8 +383,9 @@ impl Step {
 struct Solver<'a> {
     model: Model<'a>,
     modes: Modes,
-    /// Branch signs of the two active radicands (`+1`: `p ≥ 0`).
-    signs: [f64; 2],
+    /// Branch signs of the two active radicands and of `P1 − P2` (`+1`:
+    /// `p ≥ 0`).
+    signs: [f64; 3],
     scales: State,
     rtol: f64,
     stats: Stats,
@@ -361,7 +397,7 @@ impl Solver<'_> {
         self.model.derivatives(t, y, &self.modes)
     }
 
-    fn guards(&mut self, t: f64, y: &State) -> [f64; 4] {
+    fn guards(&mut self, t: f64, y: &State) -> [f64; GUARDS] {
         self.stats.rhs_evals += 1;
         self.model.guards(t, y, &self.modes, &self.signs)
     }
@@ -416,10 +452,10 @@ impl Solver<'_> {
 
     /// The earliest fraction of `step` at which a guard goes negative,
     /// located by Illinois regula falsi, or `None`.
-    fn locate(&mut self, step: &Step, g0: &[f64; 4], g1: &[f64; 4]) -> Option<f64> {
+    fn locate(&mut self, step: &Step, g0: &[f64; GUARDS], g1: &[f64; GUARDS]) -> Option<f64> {
         let tol = EVENT_TOL * step.t.abs().max(1.0) / step.h;
         let mut earliest: Option<f64> = None;
-        for i in 0..4 {
+        for i in 0..GUARDS {
             // a NaN guard is no crossing
             if g1[i].is_nan() || g1[i] >= 0.0 || g0[i] < 0.0 {
                 continue;
@@ -450,7 +486,9 @@ impl Solver<'_> {
     /// at the start).
     fn reset_signs(&mut self, t: f64, y: &State) {
         let aux = self.model.eval(t, y, &self.modes).1;
-        self.signs = aux.rad.map(|r| if r >= 0.0 { 1.0 } else { -1.0 });
+        let sign = |r: f64| if r >= 0.0 { 1.0 } else { -1.0 };
+        self.signs[0] = sign(aux.rad[0]);
+        self.signs[1] = sign(aux.rad[1]);
     }
 
     /// Change the mode of every guard that is negative at `(t, y)`; `y`'s
@@ -497,6 +535,13 @@ impl Solver<'_> {
                 }
             }
         }
+        if g[4] < 0.0 {
+            self.signs[2] = -self.signs[2];
+            events.push(Event {
+                t,
+                kind: EventKind::LeakageCorner,
+            });
+        }
     }
 }
 
@@ -540,7 +585,10 @@ pub fn simulate(
     let mut sv = Solver {
         model,
         modes,
-        signs: [1.0; 2],
+        // P1 = P2 at the start: the leakage's branch is then the one its
+        // flow takes, the sign of (P1 − P2)' (the first step's guard
+        // crossing, if wrong, flips it at once)
+        signs: [1.0; 3],
         scales: ref_scales(p),
         rtol: settings.rtol,
         stats: Stats::default(),

@@ -70,6 +70,17 @@ pub struct Params {
     pub eps: f64,
     /// `ωf`, frequency of the cutting-force fluctuation (rad/s).
     pub omega_f: f64,
+    /// `ε0`, relative amplitude of the supply-pressure pulsation (6.5):
+    /// the valve's supply is `Ps(1 + ε0 sin ωf0 t)`. 0 (no pulsation) by
+    /// default; `Ps(1 − ε0)` must stay above `Pe` ([`Params::validate`]).
+    pub eps0: f64,
+    /// `ωf0`, frequency of the supply-pressure pulsation (rad/s), (6.5);
+    /// must be positive when `ε0 > 0`.
+    pub omega_f0: f64,
+    /// `C0'`, turbulent leakage coefficient past the piston (§6.6):
+    /// `Ql = Ct·√|P1 − P2|·sgn(P1 − P2)` (in³/s with psi), so its unit is
+    /// in³/s per √psi = in⁴/(s·lb^½). 0 (no turbulent leakage) by default.
+    pub Ct: f64,
     /// `Fkm`, initial contact force (lb); `None`: `a·Fk/b`, the thesis's
     /// `a*λk = b*λkm` (§5.2), which follows `Fk` when `Fk` is changed.
     pub Fkm: Option<f64>,
@@ -106,6 +117,9 @@ impl Default for Params {
             Cs: 0.0,
             eps: 0.1,
             omega_f: 2000.0,
+            eps0: 0.0,
+            omega_f0: 0.0,
+            Ct: 0.0,
             Fkm: None,
         }
     }
@@ -196,13 +210,17 @@ const NAMES: &[(&str, &[&str], Range, &str)] = &[
     ("Cs", &[], Range::NonNegative, "lb·s/in"),
     ("eps", &["epsilon", "ε"], Range::Any, "1"),
     ("omega_f", &["wf", "ωf"], Range::NonNegative, "rad/s"),
+    ("eps0", &["epsilon0", "ε0"], Range::NonNegative, "1"),
+    ("omega_f0", &["wf0", "ωf0"], Range::NonNegative, "rad/s"),
+    ("Ct", &["C0'"], Range::NonNegative, "in⁴/(s·lb^½)"),
     ("Fkm", &["lambda_km"], Range::Any, "lb"),
 ];
 
 impl Params {
     /// The names [`Params::set`] accepts (canonical names; aliases are
     /// `lambda_k` for `Fk`, `lambda_km` for `Fkm`, `epsilon` for `eps`, `wf`
-    /// for `omega_f`, `γ`, `ρ`, `ε`, `ωf`).
+    /// for `omega_f`, `epsilon0` for `eps0`, `wf0` for `omega_f0`, `C0'` for
+    /// `Ct`, `γ`, `ρ`, `ε`, `ωf`, `ε0`, `ωf0`).
     pub fn names() -> impl Iterator<Item = &'static str> {
         NAMES.iter().map(|n| n.0)
     }
@@ -264,6 +282,9 @@ impl Params {
             "Cs" => &mut self.Cs,
             "eps" => &mut self.eps,
             "omega_f" => &mut self.omega_f,
+            "eps0" => &mut self.eps0,
+            "omega_f0" => &mut self.omega_f0,
+            "Ct" => &mut self.Ct,
             _ => {
                 self.Fkm = Some(value);
                 return Ok(());
@@ -312,6 +333,9 @@ impl Params {
             "Cs" => self.Cs,
             "eps" => self.eps,
             "omega_f" => self.omega_f,
+            "eps0" => self.eps0,
+            "omega_f0" => self.omega_f0,
+            "Ct" => self.Ct,
             _ => self.fkm(),
         })
     }
@@ -332,13 +356,16 @@ impl Params {
     }
 
     /// Check the relations between parameters that [`Params::set`] cannot
-    /// check one at a time: `Ps > Pe`, and the chambers keep a positive
-    /// volume for `|z| < V/(2A)` (nothing to check there; the run reports a
-    /// chamber that empties).
+    /// check one at a time: `Ps > Pe`; with a supply pulsation (`ε0 > 0`) a
+    /// frequency `ωf0 > 0` and a supply that stays above the exhaust,
+    /// `Ps(1 − ε0) > Pe`; and the chambers keep a positive volume for
+    /// `|z| < V/(2A)` (nothing to check there; the run reports a chamber
+    /// that empties).
     ///
     /// # Errors
-    /// [`ParamError::OutOfRange`] for `Pe ≥ Ps`, or any field that is out of
-    /// its range (a struct built by hand).
+    /// [`ParamError::OutOfRange`] for `Pe ≥ Ps`, `ε0 > 0` with `ωf0 = 0`,
+    /// `Ps(1 − ε0) ≤ Pe`, or any field that is out of its range (a struct
+    /// built by hand).
     pub fn validate(&self) -> Result<(), ParamError> {
         for &(name, _, range, _) in NAMES {
             let v = self.get(name)?;
@@ -349,6 +376,20 @@ impl Params {
                 name: "Pe",
                 value: self.Pe,
                 allowed: "below the supply pressure Ps",
+            });
+        }
+        if self.eps0 > 0.0 && self.omega_f0 <= 0.0 {
+            return Err(ParamError::OutOfRange {
+                name: "omega_f0",
+                value: self.omega_f0,
+                allowed: "> 0 when eps0 > 0 (a pulsation needs a frequency)",
+            });
+        }
+        if self.Ps * (1.0 - self.eps0) <= self.Pe {
+            return Err(ParamError::OutOfRange {
+                name: "eps0",
+                value: self.eps0,
+                allowed: "such that the pulsating supply Ps(1 − eps0) stays above Pe",
             });
         }
         if self.Im + self.ms * self.a * self.a <= 0.0 {
@@ -506,6 +547,27 @@ impl Params {
     /// `φ = Cl Ps/Q̂`, the leakage parameter (before (5.11)).
     pub fn phi(&self, u: f64) -> f64 {
         self.Cl * self.Ps / self.q_hat(u)
+    }
+
+    /// `φt = Ct √Ps/Q̂`, the turbulent leakage parameter: (5.11)–(5.12)
+    /// gain `φt·sgn(P1* − P2*)·√|P1* − P2*|` beside `φ(P1* − P2*)`.
+    pub fn phi_t(&self, u: f64) -> f64 {
+        self.Ct * self.Ps.sqrt() / self.q_hat(u)
+    }
+
+    /// `ωf0* = ωf0/ω̂`, the supply pulsation's frequency in `τ`.
+    pub fn omega_f0_star(&self, omega_hat: f64) -> f64 {
+        self.omega_f0 / omega_hat
+    }
+
+    /// The supply pressure at the valve at time `t` (s), (6.5):
+    /// `Ps(1 + ε0 sin ωf0 t)`; `Ps` without a pulsation.
+    pub fn supply(&self, t: f64) -> f64 {
+        if self.eps0 == 0.0 {
+            self.Ps
+        } else {
+            self.Ps * (1.0 + self.eps0 * (self.omega_f0 * t).sin())
+        }
     }
 
     /// `K = (Im* ω*² + αs ω*² u*² a*²)/(a* u*)`, the stylus inertia

@@ -19,7 +19,17 @@
 //!   (the multiplier in its divide configuration: on the machine a
 //!   high-gain amplifier with the multiplier in its feedback);
 //! - `ε sin ωf* τ` from a sine generator, two integrators in a loop;
-//! - products by quarter-square multipliers.
+//! - products by quarter-square multipliers;
+//! - only when `ε0 > 0`: the supply pulsation (6.5) `1 + ε0 sin ωf0* τ`
+//!   (`P* = P/Ps`, so the mean supply is 1) from a second sine generator,
+//!   into the radicands of the edges open to the supply, (5.8) and (5.9),
+//!   and into the flow force of (5.13);
+//! - only when `Ct > 0`: the turbulent leakage (§6.6)
+//!   `φt·sgn(P1* − P2*)·√|P1* − P2*|` from one `Function(Sqrt)` (the signed
+//!   root) of `P1* − P2*`, into (5.11)–(5.12) beside the laminar `φ`.
+//!
+//! Without pulsation and turbulent leakage (the defaults) the patch is
+//! the one without those elements, byte for byte.
 //!
 //! The reference is 1 (an unscaled patch: signals are the problem's
 //! non-dimensional variables). The patch runs in `τ = ω̂ t`, so
@@ -160,6 +170,9 @@ pub fn unscaled_patch_with_input(
     let pes = p.pe_star();
     let phi = p.phi(u);
     let wfs = p.omega_f_star(omega_hat);
+    let pulsation = p.eps0 > 0.0;
+    let wf0s = p.omega_f0_star(omega_hat);
+    let phi_t = p.phi_t(u);
     // (5.2) solved for z*'': every term over α ω*²
     let cz = 1.0 / (al * ws * ws);
     // (5.13) solved for θ'': every term over K
@@ -239,6 +252,47 @@ pub fn unscaled_patch_with_input(
             note: note("−cos ωf*τ (a rescaling stage of the scaled sine loop)"),
         },
     );
+    // --- the supply pulsation sin ωf0*τ (6.5): a second generator, wired
+    // as the first (its inverters the rescaling stages a scaled loop needs)
+    if pulsation {
+        b.add(
+            "S0",
+            Element::Integrator {
+                inputs: vec![inp("NCS0", wf0s, "S0' = ωf0*·cos ωf0*τ (from −cos)")],
+                ic: None,
+                note: note("sin ωf0*τ"),
+            },
+        );
+        b.add(
+            "NS0",
+            Element::Inverter {
+                input: "S0".into(),
+                note: note("−sin ωf0*τ (a rescaling stage of the sine loop)"),
+            },
+        );
+        b.add(
+            "SIN0",
+            Element::Inverter {
+                input: "NS0".into(),
+                note: note("sin ωf0*τ, the pulsation generator's output"),
+            },
+        );
+        b.add(
+            "CS0",
+            Element::Integrator {
+                inputs: vec![inp("SIN0", wf0s, "C0' = −ωf0*·sin ωf0*τ")],
+                ic: Some(MINUS_REF.into()),
+                note: note("cos ωf0*τ; IC −(−1) = 1"),
+            },
+        );
+        b.add(
+            "NCS0",
+            Element::Inverter {
+                input: "CS0".into(),
+                note: note("−cos ωf0*τ (a rescaling stage of the sine loop)"),
+            },
+        );
+    }
     // --- the copying slide (5.2)
     b.add(
         "SGN",
@@ -404,6 +458,21 @@ pub fn unscaled_patch_with_input(
             "(5.13): −αs ω*² u* z*'', over K",
         ),
     ];
+    if pulsation {
+        b.add(
+            "THS0",
+            Element::Multiplier {
+                x: "NTH".into(),
+                y: "SIN0".into(),
+                note: note("θ·sin ωf0*τ (from −θ)"),
+            },
+        );
+        th_inputs.push(inp(
+            "THS0",
+            -p.k(u) * us * as_ * p.eps0 / kk,
+            "(5.13): −k u* a* θ·ε0 sin ωf0*τ (the pulsating supply in the flow force), over K",
+        ));
+    }
     if c0 != 0.0 {
         th_inputs.push(inp(
             PLUS_REF,
@@ -443,11 +512,25 @@ pub fn unscaled_patch_with_input(
         },
     );
     // --- valve flows (5.8)–(5.9): relays select each edge's radicand
+    // the supply over Ps, 1 (+ ε0 sin ωf0*τ with a pulsation, (6.5))
+    let supply = |p_in: &str, minus: &str, rest: &str| {
+        let mut v = vec![inp(MINUS_REF, 1.0, "1"), inp(p_in, 1.0, minus)];
+        if pulsation {
+            v.push(inp("SIN0", -p.eps0, "ε0 sin ωf0*τ (6.5)"));
+        }
+        let what = if pulsation {
+            format!("1 + ε0 sin ωf0*τ − {rest}")
+        } else {
+            format!("1 − {rest}")
+        };
+        (v, what)
+    };
+    let (ra1, ra1_what) = supply("P1", "−P1*", "P1*");
     b.add(
         "RA1",
         Element::Summer {
-            inputs: vec![inp(MINUS_REF, 1.0, "1"), inp("P1", 1.0, "−P1*")],
-            note: note("1 − P1* (5.8), y* ≥ z*"),
+            inputs: ra1,
+            note: Some(format!("{ra1_what} (5.8), y* ≥ z*")),
         },
     );
     b.add(
@@ -464,11 +547,12 @@ pub fn unscaled_patch_with_input(
             note: note("P2* − Pe* (5.8), y* ≥ z*"),
         },
     );
+    let (rb2, rb2_what) = supply("P2", "−P2*", "P2*");
     b.add(
         "RB2",
         Element::Summer {
-            inputs: vec![inp(MINUS_REF, 1.0, "1"), inp("P2", 1.0, "−P2*")],
-            note: note("1 − P2* (5.9), y* < z*"),
+            inputs: rb2,
+            note: Some(format!("{rb2_what} (5.9), y* < z*")),
         },
     );
     b.add(
@@ -522,13 +606,31 @@ pub fn unscaled_patch_with_input(
         },
     );
     // --- continuity (5.11)–(5.12)
+    if phi_t > 0.0 {
+        b.add(
+            "SQL",
+            Element::Function {
+                function: FixedFunction::Sqrt,
+                input: "DP".into(),
+                note: note("sgn(P1* − P2*)·√|P1* − P2*|: the turbulent leakage's root (§6.6)"),
+            },
+        );
+    }
     let cont = |q: &str| {
-        vec![
+        let mut v = vec![
             inp(q, 1.0, "Q* (from −Q*)"),
             inp("ZD", us * ws, "−u* ω* z*'"),
             inp("P1", phi, "−φ P1*"),
             inp("P2", -phi, "+φ P2*"),
-        ]
+        ];
+        if phi_t > 0.0 {
+            v.push(inp(
+                "SQL",
+                phi_t,
+                "−φt·sgn(P1* − P2*)·√|P1* − P2*| (turbulent leakage, §6.6)",
+            ));
+        }
+        v
     };
     b.add(
         "N1",
@@ -637,6 +739,22 @@ pub fn unscaled_patch_with_input(
         factor,
     };
     let end = input.duration();
+    // the faster generator sets the step limit (see SINE_STEP)
+    let w_max = if pulsation { wfs.max(wf0s) } else { wfs };
+    let mut extra = String::new();
+    if pulsation {
+        extra += &format!(
+            " Supply pulsation (6.5): ε0 = {}, ωf0 = {} rad/s (generator S0 CS0, into RA1, RB2 \
+             and the flow force through THS0).",
+            p.eps0, p.omega_f0
+        );
+    }
+    if phi_t > 0.0 {
+        extra += &format!(
+            " Turbulent leakage (§6.6): Ct = {} in⁴/(s·lb^½), φt = {phi_t} (SQL into N1, N2).",
+            p.Ct
+        );
+    }
     Ok(Patch {
         title: "Hydraulic copying system, unscaled (thesis Figure 22)".into(),
         notes: format!(
@@ -647,7 +765,7 @@ pub fn unscaled_patch_with_input(
              in inches (x = u·x*), ż in in/s (u ω̂ z*'), P1, P2 in psi (Ps·P*). \
              An input's note names the term of the equation it realises; summers and \
              integrators output minus their input sum, and each element's note says what it \
-             outputs. Generated by anacomp::copying::unscaled::unscaled_patch; regenerate, do not edit.",
+             outputs. Generated by anacomp::copying::unscaled::unscaled_patch; regenerate, do not edit.{extra}",
             wn = p.omega_n(),
         ),
         machine: Machine {
@@ -672,8 +790,8 @@ pub fn unscaled_patch_with_input(
             method: Method::DormandPrince {
                 rtol: RTOL,
                 atol: ATOL,
-                max_step: (wfs > 0.0 && SINE_STEP / wfs < omega_hat * RECORD_INTERVAL)
-                    .then(|| SINE_STEP / wfs),
+                max_step: (w_max > 0.0 && SINE_STEP / w_max < omega_hat * RECORD_INTERVAL)
+                    .then(|| SINE_STEP / w_max),
             },
             duration: omega_hat * end,
             record_interval: omega_hat * RECORD_INTERVAL,
