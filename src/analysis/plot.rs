@@ -3,7 +3,8 @@
 //! `Δe` against `v`, one curve per `γ`), as SVG or PNG by the extension.
 //!
 //! Points that could not be measured (`NaN`, `±∞`) are left out and break
-//! the curve.
+//! the curve. With [`Figure::log_x`] the x axis is logarithmic (a study over
+//! decades, Figure 35's `ωf0`); points with `x ≤ 0` are then left out too.
 
 use crate::plot::PlotError;
 use plotters::coord::Shift;
@@ -41,6 +42,8 @@ pub struct Figure {
     pub x_label: String,
     /// The panels, top to bottom.
     pub panels: Vec<Panel>,
+    /// A logarithmic x axis: drawn in `log10 x`, labelled in `x`.
+    pub log_x: bool,
 }
 
 fn failed<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> PlotError {
@@ -74,11 +77,22 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
     let per = h.saturating_sub(24) / n as u32;
     let breaks: Vec<i32> = (1..n).map(|k| (k as u32 * per) as i32).collect();
     let areas = area.split_by_breakpoints::<i32, i32, _, _>([], breaks);
-    let xr = range(
-        fig.panels
+    // on a log axis the chart's x is log10 x (NaN for x ≤ 0: left out)
+    let tx = |x: f64| {
+        if !fig.log_x {
+            x
+        } else if x > 0.0 {
+            x.log10()
+        } else {
+            f64::NAN
+        }
+    };
+    let xr = range(fig.panels.iter().flat_map(|p| {
+        p.curves
             .iter()
-            .flat_map(|p| p.curves.iter().flat_map(|c| c.points.iter().map(|q| q.0))),
-    );
+            .flat_map(|c| c.points.iter().map(|q| tx(q.0)))
+    }));
+    let x_fmt = |v: &f64| float_label(10f64.powf(*v));
     for (k, (panel, a)) in fig.panels.iter().zip(&areas).enumerate() {
         let bottom = k + 1 == fig.panels.len();
         let yr = range(
@@ -100,6 +114,9 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
             .y_desc(panel.y_label.as_str())
             .label_style((FONT, 13))
             .axis_desc_style((FONT, 15));
+        if fig.log_x {
+            mesh.x_label_formatter(&x_fmt);
+        }
         if bottom {
             mesh.x_desc(fig.x_label.as_str());
         }
@@ -110,6 +127,7 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
             // split at points that cannot be drawn
             let mut segs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
             for &(x, y) in &c.points {
+                let x = tx(x);
                 if x.is_finite() && y.is_finite() {
                     if let Some(s) = segs.last_mut() {
                         s.push((x, y));
@@ -150,6 +168,24 @@ fn draw<DB: DrawingBackend>(fig: &Figure, root: &DrawingArea<DB, Shift>) -> Resu
         }
     }
     root.present().map_err(failed)
+}
+
+/// A tick label: 3 significant digits, without trailing zeros.
+fn float_label(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let mag = x.abs().log10().floor();
+    if !(-3.0..6.0).contains(&mag) {
+        return format!("{x:.2e}");
+    }
+    let decimals = (2.0 - mag).max(0.0) as usize;
+    let s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 /// Write `fig` to `path` (`.svg` or `.png`), 900 pixels wide, 300 a panel.
@@ -194,5 +230,50 @@ pub fn save(fig: &Figure, path: &Path) -> Result<(), PlotError> {
             tmp.persist(path).map_err(|e| io(e.error))
         }
         _ => Err(PlotError::UnknownExtension(path.to_path_buf())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tick_labels_keep_three_significant_digits() {
+        assert_eq!(float_label(10.0), "10");
+        assert_eq!(float_label(31.622_776_6), "31.6");
+        assert_eq!(float_label(1000.0000001), "1000");
+        assert_eq!(float_label(0.0316), "0.0316");
+        assert_eq!(float_label(2.5e7), "2.50e7");
+    }
+
+    #[test]
+    fn a_log_axis_is_labelled_in_x_and_leaves_out_non_positive_points() {
+        let fig = |log_x| Figure {
+            title: "t".into(),
+            x_label: "ωf0".into(),
+            panels: vec![Panel {
+                y_label: "Δe".into(),
+                curves: vec![Curve {
+                    label: String::new(),
+                    points: vec![(0.0, 1.0), (10.0, 1.0), (1e4, 2.0)],
+                }],
+            }],
+            log_x,
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("log.svg");
+        save(&fig(true), &path).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        // decade ticks in x's own units: 10 … 10000 (the axis runs over
+        // log10 x = 1 … 4, whose default labels would be 1, 1.5, … 4)
+        let labels: Vec<&str> = svg.lines().collect();
+        for decade in ["10", "100", "1000", "10000"] {
+            assert!(labels.contains(&decade), "no tick label {decade}");
+        }
+        // the point at x = 0 is left out: one polyline of two points
+        assert_eq!(svg.matches("<circle").count(), 2);
+        save(&fig(false), &path).unwrap();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(svg.matches("<circle").count(), 3);
     }
 }

@@ -32,8 +32,9 @@ pub enum System {
     },
     /// The copying system: `unscaled_patch(params, u, ω̂)`.
     Copying {
-        /// The parameters the swept ones are set on.
-        base: Params,
+        /// The parameters the swept ones are set on (boxed: `Params` is
+        /// many times the size of the other variant).
+        base: Box<Params>,
         /// Reference length (in).
         u: f64,
         /// Reference frequency (rad/s).
@@ -156,7 +157,7 @@ impl System {
                 })
             }
             System::Copying { base, u, omega_hat } => {
-                let mut p = base.clone();
+                let mut p = (**base).clone();
                 for (param, v) in assignments {
                     let Param::Copying(name) = param else {
                         return Err(AnalysisError::Build(format!(

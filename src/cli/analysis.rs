@@ -102,7 +102,7 @@ impl SystemArgs {
                 p.validate().map_err(|e| Failure::Input(e.to_string()))?;
                 Ok((
                     System::Copying {
-                        base: p.clone(),
+                        base: Box::new(p.clone()),
                         u: self.u,
                         omega_hat: self.omega_hat,
                     },
@@ -638,6 +638,11 @@ pub(super) struct SweepArgs {
     /// The plot's title.
     #[arg(long)]
     title: Option<String>,
+    /// A logarithmic x axis on the plot (a study over decades, e.g. ωf0
+    /// 10…10⁴ rad/s); values ≤ 0 are then left out of the plot (not of
+    /// the CSV).
+    #[arg(long)]
+    log_x: bool,
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
@@ -840,5 +845,6 @@ fn figure(
                     .collect(),
             })
             .collect(),
+        log_x: a.log_x,
     }
 }
