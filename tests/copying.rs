@@ -106,19 +106,22 @@ fn stylus_families_obey_the_segment_formulas() {
 // ---------------------------------------------------------------------------
 // The direct model
 
+/// The direct model's run of `p` at relative tolerance `rtol`.
+fn direct_at(p: &Params, rtol: f64) -> anacomp::copying::direct::DirectRun {
+    reproduce::direct_run(
+        p,
+        &Settings {
+            rtol,
+            ..Settings::default()
+        },
+    )
+    .unwrap()
+}
+
 #[test]
 fn direct_model_converges_with_the_tolerance() {
     let p = Params::default();
-    let run = |rtol: f64| {
-        reproduce::direct_run(
-            &p,
-            &Settings {
-                rtol,
-                ..Settings::default()
-            },
-        )
-        .unwrap()
-    };
+    let run = |rtol: f64| direct_at(&p, rtol);
     let reference = run(1e-12);
     let mut last = f64::INFINITY;
     for rtol in [1e-6, 1e-8, 1e-10] {
@@ -562,17 +565,7 @@ fn both_effects_together_agree_and_the_direct_model_converges() {
     for a in ["eps0=0.05", "omega_f0=300", "Ct=0.05"] {
         p.set_assignment(a).unwrap();
     }
-    let run = |rtol: f64| {
-        reproduce::direct_run(
-            &p,
-            &Settings {
-                rtol,
-                ..Settings::default()
-            },
-        )
-        .unwrap()
-    };
-    let (fine, coarse) = (run(1e-12), run(1e-8));
+    let (fine, coarse) = (direct_at(&p, 1e-12), direct_at(&p, 1e-8));
     let dz = z_apart(&fine, &coarse);
     println!(
         "both effects: |z(1e-8) − z(1e-12)| ≤ {dz:.2e} in ({} and {} steps)",

@@ -143,6 +143,69 @@ impl Builder {
     }
 }
 
+/// A sine generator `sin wτ` (two integrators in a loop), elements
+/// `S`, `NS`, `SIN`, `CS`, `NCS` with `suffix` appended; `SIN…` is its
+/// output. `w` is the frequency in `τ` and `sym` its symbol for the notes.
+/// `NS`, `SIN` and `NCS` are inverters here (no-ops on the unscaled
+/// machine); they are the amplifiers the scaled loop needs: at ωf*/βt =
+/// 200 rad/s of computer time an integrator's output is at most 10/200 of
+/// its input, so the loop's amplitude must be restored by amplifiers (gain
+/// ≤ 10 each), at least three of them (`docs/copying.md`, the scaled patch).
+fn sine_generator(b: &mut Builder, suffix: &str, w: f64, sym: &str) {
+    let id = |name: &str| format!("{name}{suffix}");
+    b.add(
+        &id("S"),
+        Element::Integrator {
+            inputs: vec![Input {
+                from: id("NCS"),
+                gain: w,
+                note: Some(format!("S{suffix}' = {sym}·cos {sym}τ (from −cos)")),
+            }],
+            ic: None,
+            note: Some(format!("sin {sym}τ")),
+        },
+    );
+    b.add(
+        &id("NS"),
+        Element::Inverter {
+            input: id("S"),
+            note: Some(format!(
+                "−sin {sym}τ (a rescaling stage of the scaled sine loop)"
+            )),
+        },
+    );
+    b.add(
+        &id("SIN"),
+        Element::Inverter {
+            input: id("NS"),
+            note: Some(format!(
+                "sin {sym}τ, the generator's output (a rescaling stage)"
+            )),
+        },
+    );
+    b.add(
+        &id("CS"),
+        Element::Integrator {
+            inputs: vec![Input {
+                from: id("SIN"),
+                gain: w,
+                note: Some(format!("C{suffix}' = −{sym}·sin {sym}τ")),
+            }],
+            ic: Some(MINUS_REF.into()),
+            note: Some(format!("cos {sym}τ; IC −(−1) = 1")),
+        },
+    );
+    b.add(
+        &id("NCS"),
+        Element::Inverter {
+            input: id("CS"),
+            note: Some(format!(
+                "−cos {sym}τ (a rescaling stage of the scaled sine loop)"
+            )),
+        },
+    );
+}
+
 /// As [`unscaled_patch`], with any stylus input (its breakpoints become
 /// the DFG's; more than 11 breakpoints make a patch that validates
 /// unscaled but would need more than one DFG when scaled).
@@ -208,90 +271,12 @@ pub fn unscaled_patch_with_input(
             note: note("x*(τ): TEMPCON's breakpoints (ω̂ t_i, x_i/u)"),
         },
     );
-    // --- the cutting-force fluctuation sin ωf*τ (2.9), (5.2): a sine
-    // generator, two integrators in a loop. `NS`, `SIN` and `NCS` are
-    // inverters here (no-ops on the unscaled machine); they are the
-    // amplifiers the scaled loop needs: at ωf*/βt = 200 rad/s of computer
-    // time an integrator's output is at most 10/200 of its input, so the
-    // loop's amplitude must be restored by amplifiers (gain ≤ 10 each), at
-    // least three of them (`docs/copying.md`, the scaled patch).
-    b.add(
-        "S",
-        Element::Integrator {
-            inputs: vec![inp("NCS", wfs, "S' = ωf*·cos ωf*τ (from −cos)")],
-            ic: None,
-            note: note("sin ωf*τ"),
-        },
-    );
-    b.add(
-        "NS",
-        Element::Inverter {
-            input: "S".into(),
-            note: note("−sin ωf*τ (a rescaling stage of the scaled sine loop)"),
-        },
-    );
-    b.add(
-        "SIN",
-        Element::Inverter {
-            input: "NS".into(),
-            note: note("sin ωf*τ, the generator's output (a rescaling stage)"),
-        },
-    );
-    b.add(
-        "CS",
-        Element::Integrator {
-            inputs: vec![inp("SIN", wfs, "C' = −ωf*·sin ωf*τ")],
-            ic: Some(MINUS_REF.into()),
-            note: note("cos ωf*τ; IC −(−1) = 1"),
-        },
-    );
-    b.add(
-        "NCS",
-        Element::Inverter {
-            input: "CS".into(),
-            note: note("−cos ωf*τ (a rescaling stage of the scaled sine loop)"),
-        },
-    );
+    // --- the cutting-force fluctuation sin ωf*τ (2.9), (5.2)
+    sine_generator(&mut b, "", wfs, "ωf*");
     // --- the supply pulsation sin ωf0*τ (6.5): a second generator, wired
-    // as the first (its inverters the rescaling stages a scaled loop needs)
+    // as the first
     if pulsation {
-        b.add(
-            "S0",
-            Element::Integrator {
-                inputs: vec![inp("NCS0", wf0s, "S0' = ωf0*·cos ωf0*τ (from −cos)")],
-                ic: None,
-                note: note("sin ωf0*τ"),
-            },
-        );
-        b.add(
-            "NS0",
-            Element::Inverter {
-                input: "S0".into(),
-                note: note("−sin ωf0*τ (a rescaling stage of the sine loop)"),
-            },
-        );
-        b.add(
-            "SIN0",
-            Element::Inverter {
-                input: "NS0".into(),
-                note: note("sin ωf0*τ, the pulsation generator's output"),
-            },
-        );
-        b.add(
-            "CS0",
-            Element::Integrator {
-                inputs: vec![inp("SIN0", wf0s, "C0' = −ωf0*·sin ωf0*τ")],
-                ic: Some(MINUS_REF.into()),
-                note: note("cos ωf0*τ; IC −(−1) = 1"),
-            },
-        );
-        b.add(
-            "NCS0",
-            Element::Inverter {
-                input: "CS0".into(),
-                note: note("−cos ωf0*τ (a rescaling stage of the sine loop)"),
-            },
-        );
+        sine_generator(&mut b, "0", wf0s, "ωf0*");
     }
     // --- the copying slide (5.2)
     b.add(
