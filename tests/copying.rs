@@ -514,11 +514,26 @@ fn patch_agrees_with_the_direct_model_with_supply_pulsation() {
         let moved = z_apart(&r.direct, base);
         println!("ε0 = 0.05, ωf0 = {wf0} rad/s: the pulsation moves z by up to {moved:.2e} in");
         assert!(moved > 1e-5, "{moved}");
-        // the patch has the generator, and its max_step follows the faster one
         let patch = unscaled::unscaled_patch(&p, u, w).unwrap();
         assert!(patch.elements.0.iter().any(|(id, _)| id == "S0"));
         check_agreement(&r);
     }
+    // max_step is SINE_STEP over the faster generator's ωf* or ωf0*
+    let max_step = |wf0: f64| {
+        let mut p = Params::default();
+        p.set("eps0", 0.05).unwrap();
+        p.set("omega_f0", wf0).unwrap();
+        match unscaled::unscaled_patch(&p, DEFAULT_U, DEFAULT_OMEGA_HAT)
+            .unwrap()
+            .run
+            .method
+        {
+            anacomp::patch::Method::DormandPrince { max_step, .. } => max_step,
+            m => panic!("{m:?}"),
+        }
+    };
+    assert_eq!(max_step(1000.0), Some(unscaled::SINE_STEP / 2000.0));
+    assert_eq!(max_step(1e4), Some(unscaled::SINE_STEP / 1e4));
 }
 
 #[test]
