@@ -78,15 +78,16 @@ pub const ATOL: f64 = 1e-11;
 /// breakpoints fall on samples, so the kinks of `e(t)` are sampled).
 pub const RECORD_INTERVAL: f64 = 1e-3;
 
-/// Largest `h·ω` of a sine generator (an undamped pair at `±i ωf*`): Dormand–Prince's stability function satisfies
+/// Largest `h·ω` of a sine generator (an undamped pair at `±i ωf*`):
+/// Dormand–Prince's stability function satisfies
 /// `|R(iy)| ≤ 1` only for `y ≤ 0.9972`, and beyond it amplifies the
 /// generator by `|R(iy)|` a step (0.02 % at `y = 1.16`, 3.2 % at `y = 2`)
 /// while the error estimate passes: at `rtol ≥ 1e-3` the steps reach that
 /// far and the run goes wrong (`analysis::steps`). The patch's `max_step`
 /// is `SINE_STEP / ωf*`, or `SINE_STEP / max(ωf*, ωf0*)` with a supply
-/// pulsation's generator beside it (or the record interval, if shorter); at its own
-/// `rtol` the steps are far shorter, so the limit only matters to a user
-/// who loosens the tolerance.
+/// pulsation's generator beside it (or the record interval, if shorter);
+/// at its own `rtol` the steps are far shorter, so the limit only
+/// matters to a user who loosens the tolerance.
 pub const SINE_STEP: f64 = 0.9;
 
 /// Why a patch could not be built.
