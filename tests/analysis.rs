@@ -512,6 +512,55 @@ fn the_copying_cubic_matches_the_dominant_modes_of_the_patch() {
     assert!((h.ch - 2.0 * p.A * (p.Ps - p.Pe - pt.p_load()) / pt.e).abs() < 1e-3 * h.ch);
 }
 
+#[test]
+fn the_copying_cubic_counts_turbulent_leakage_by_its_conductance() {
+    // With Cl = 0 and Ct = 0.1 the cubic's Kc holds the root's small-signal
+    // conductance Ct/(2√|P_l|) (about 0.01 in⁵/(lb·s) at P_l ≈ 23 psi), and
+    // its roots stay as close to the patch's modes as with laminar leakage
+    // (5 % for the real root, 15 % for the pair: measured 2.6 % and 8.6 %);
+    // with Ct left out of Kc the pair is 15.4 % away, less damped by 89 /s.
+    let mut p = Params::default();
+    p.set("Cl", 0.0).unwrap();
+    p.set("Ct", 0.1).unwrap();
+    let patch = unscaled_patch(&p, 0.1, 1.0).unwrap();
+    let prog = compile(&patch).unwrap();
+    let plan = RunPlan::from_patch(&patch, &prog).unwrap();
+    let op = state_at(&prog, &plan, 0.5).unwrap();
+    let s = stability(&prog, &op).unwrap();
+    let pt = point_from_patch(&prog, &op.x, &p, 0.1).unwrap();
+    let nearest = |r: &Complex<f64>| {
+        s.system_modes()
+            .map(|m| (m.lambda - r).norm() / r.norm())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let c = cubic(&p, &pt, Damping::WithCuttingForce).unwrap();
+    let real = c.roots.iter().find(|r| r.im == 0.0).unwrap();
+    let pair = c.roots.iter().find(|r| r.im > 0.0).unwrap();
+    println!(
+        "Ct = 0.1, Cl = 0: P_l = {:.2} psi, cubic real {real}, pair {pair}; nearest {:.3}, {:.3}",
+        pt.p_load(),
+        nearest(real),
+        nearest(pair)
+    );
+    assert!(nearest(real) < 0.05 && nearest(pair) < 0.15);
+    let mut none = p.clone();
+    none.set("Ct", 0.0).unwrap();
+    let c0 = cubic(&none, &pt, Damping::WithCuttingForce).unwrap();
+    let real0 = c0.roots.iter().find(|r| r.im == 0.0).unwrap();
+    let pair0 = c0.roots.iter().find(|r| r.im > 0.0).unwrap();
+    println!(
+        "without Ct in Kc: real {real0}, pair {pair0}; nearest {:.3}, {:.3}",
+        nearest(real0),
+        nearest(pair0)
+    );
+    // the leakage damps the oil column's pair (patch: −374 ± 1338i)
+    assert!(pair.re < pair0.re - 50.0);
+    assert!(nearest(pair) < nearest(pair0) - 0.05);
+    // the steady-motion point by hand carries the leakage's flow too
+    let hand = HydraulicPoint::steady_motion(&p, pt.zdot).unwrap();
+    assert!((hand.e / pt.e - 1.0).abs() < 0.01, "{} vs {}", hand.e, pt.e);
+}
+
 // ---- the commands ----
 
 fn anacomp(args: &[&str]) -> (i32, String, String) {

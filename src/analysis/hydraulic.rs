@@ -5,7 +5,9 @@
 //! `e = y − z = (a/b)(x − z)`, (3.10)) and the dry friction, perturbs (3.5)–
 //! (3.10) about an operating point, and with the symmetric valve
 //! coefficients `Ce = ∂Q1/∂e = ∂Q2/∂e`, `Cp = −∂Q1/∂P1 = ∂Q2/∂P2` (3.14)–
-//! (3.15) gets, with `Kc = Cp + 2Cl` and `Kg = a/b`:
+//! (3.15) gets, with `Kc = Cp + 2Cl` and `Kg = a/b` (with turbulent
+//! leakage, §6.6, `Cl` is the leakage's small-signal conductance at the
+//! operating point, `Cl + Ct/(2√|P_l|)`: [`Params::leakage_conductance`]):
 //!
 //! ```text
 //! a3 z''' + a2 z'' + a1 z' + a0 z = a0 x + b0 x' + b1                  (3.20)
@@ -58,7 +60,8 @@ impl HydraulicPoint {
     /// The operating point of steady motion at slide velocity `zdot`
     /// (in/s): the slide's force balance (2.8) at constant velocity gives
     /// the load pressure, the matched symmetric valve (A.21) the chamber
-    /// pressures, and the flow `A ż + Cl P_l` through it the opening (A.27).
+    /// pressures, and the flow `A ż + Cl P_l` (plus the turbulent leakage
+    /// `Ct sgn(P_l)√|P_l|`) through it the opening (A.27).
     /// A fixed-point iteration on the small `Ks e` term (ten passes).
     ///
     /// # Errors
@@ -92,7 +95,7 @@ impl HydraulicPoint {
                     "the load pressure {pl} psi leaves no pressure drop across the valve"
                 )));
             }
-            let ql = p.A * zdot + p.Cl * pl;
+            let ql = p.A * zdot + p.leakage(pl);
             e = ql / (p.Cd * p.W * (head / p.rho).sqrt());
         }
         Ok(HydraulicPoint {
@@ -203,12 +206,13 @@ pub struct Cubic {
 ///
 /// # Errors
 /// Unusable parameters, or a non-finite coefficient (an operating point at
-/// a valve edge, where `Cp` is infinite).
+/// a valve edge, where `Cp` is infinite, or with turbulent leakage at
+/// `P1 = P2`, where its conductance is).
 pub fn cubic(p: &Params, pt: &HydraulicPoint, damping: Damping) -> Result<Cubic, AnalysisError> {
     p.validate()
         .map_err(|e| AnalysisError::Argument(e.to_string()))?;
     let v = valve(p, pt);
-    let kc = v.cp + 2.0 * p.Cl;
+    let kc = v.cp + 2.0 * p.leakage_conductance(pt.p_load());
     let kg = p.a / p.b;
     let c = match damping {
         Damping::Viscous => p.C,
@@ -223,8 +227,10 @@ pub fn cubic(p: &Params, pt: &HydraulicPoint, damping: Damping) -> Result<Cubic,
     let b1 = kc * (p.Fk + p.F1) / 2.0;
     if [a3, a2, a1, a0, b0, b1].iter().any(|x| !x.is_finite()) {
         return Err(AnalysisError::Numerics(format!(
-            "the cubic's coefficients are not finite at e = {} in (a valve edge)",
-            pt.e
+            "the cubic's coefficients are not finite at e = {} in, P1 − P2 = {} psi \
+             (a valve edge, or no load pressure with turbulent leakage)",
+            pt.e,
+            pt.p_load()
         )));
     }
     let coeffs = [a3, a2, a1, a0];

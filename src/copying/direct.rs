@@ -173,7 +173,7 @@ impl Model<'_> {
         let q1 = g * signed_sqrt(k * rad[0]);
         let q2 = g * signed_sqrt(k * rad[1]);
         // (2.24)–(2.25), laminar and (§6.6) turbulent leakage
-        let leak = p.Cl * (p1 - p2) + p.Ct * signed_sqrt(p1 - p2);
+        let leak = p.leakage(p1 - p2);
         let dp1 = p.B * (q1 - p.A * dz - leak) / (p.V / 2.0 + p.A * z);
         let dp2 = -p.B * (q2 - p.A * dz - leak) / (p.V / 2.0 - p.A * z);
         ([dz, zdd, thd, thdd, dp1, dp2], Aux { fn_, rad })

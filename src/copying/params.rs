@@ -555,6 +555,24 @@ impl Params {
         self.Ct * self.Ps.sqrt() / self.q_hat(u)
     }
 
+    /// The leakage past the piston at `dp = P1 − P2` (psi), in³/s: the
+    /// laminar `Cl·dp` (2.24)–(2.25) and the turbulent
+    /// `Ct·sgn(dp)·√|dp|` (§6.6).
+    pub fn leakage(&self, dp: f64) -> f64 {
+        self.Cl * dp + self.Ct * dp.signum() * dp.abs().sqrt()
+    }
+
+    /// The leakage's small-signal conductance `∂Ql/∂dp` at `dp`,
+    /// in⁵/(lb·s): `Cl + Ct/(2√|dp|)`; infinite at `dp = 0` with `Ct > 0`
+    /// (the root's corner).
+    pub fn leakage_conductance(&self, dp: f64) -> f64 {
+        if self.Ct == 0.0 {
+            self.Cl
+        } else {
+            self.Cl + self.Ct / (2.0 * dp.abs().sqrt())
+        }
+    }
+
     /// `ωf0* = ωf0/ω̂`, the supply pulsation's frequency in `τ`.
     pub fn omega_f0_star(&self, omega_hat: f64) -> f64 {
         self.omega_f0 / omega_hat
