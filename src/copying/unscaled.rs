@@ -19,7 +19,17 @@
 //!   (the multiplier in its divide configuration: on the machine a
 //!   high-gain amplifier with the multiplier in its feedback);
 //! - `ε sin ωf* τ` from a sine generator, two integrators in a loop;
-//! - products by quarter-square multipliers.
+//! - products by quarter-square multipliers;
+//! - only when `ε0 > 0`: the supply pulsation (6.5) `1 + ε0 sin ωf0* τ`
+//!   (`P* = P/Ps`, so the mean supply is 1) from a second sine generator,
+//!   into the radicands of the edges open to the supply, (5.8) and (5.9),
+//!   and into the flow force of (5.13);
+//! - only when `Ct > 0`: the turbulent leakage (§6.6)
+//!   `φt·sgn(P1* − P2*)·√|P1* − P2*|` from one `Function(Sqrt)` (the signed
+//!   root) of `P1* − P2*`, into (5.11)–(5.12) beside the laminar `φ`.
+//!
+//! Without pulsation and turbulent leakage (the defaults) the patch is
+//! the one without those elements, byte for byte.
 //!
 //! The reference is 1 (an unscaled patch: signals are the problem's
 //! non-dimensional variables). The patch runs in `τ = ω̂ t`, so
@@ -68,15 +78,16 @@ pub const ATOL: f64 = 1e-11;
 /// breakpoints fall on samples, so the kinks of `e(t)` are sampled).
 pub const RECORD_INTERVAL: f64 = 1e-3;
 
-/// Largest `h·ω` of the cutting-force sine generator (an undamped pair at
-/// `±i ωf*`): Dormand–Prince's stability function satisfies
+/// Largest `h·ω` of a sine generator (an undamped pair at `±i ωf*`):
+/// Dormand–Prince's stability function satisfies
 /// `|R(iy)| ≤ 1` only for `y ≤ 0.9972`, and beyond it amplifies the
 /// generator by `|R(iy)|` a step (0.02 % at `y = 1.16`, 3.2 % at `y = 2`)
 /// while the error estimate passes: at `rtol ≥ 1e-3` the steps reach that
 /// far and the run goes wrong (`analysis::steps`). The patch's `max_step`
-/// is `SINE_STEP / ωf*` (or the record interval, if shorter); at its own
-/// `rtol` the steps are far shorter, so the limit only matters to a user
-/// who loosens the tolerance.
+/// is `SINE_STEP / ωf*`, or `SINE_STEP / max(ωf*, ωf0*)` with a supply
+/// pulsation's generator beside it (or the record interval, if shorter);
+/// at its own `rtol` the steps are far shorter, so the limit only
+/// matters to a user who loosens the tolerance.
 pub const SINE_STEP: f64 = 0.9;
 
 /// Why a patch could not be built.
@@ -133,6 +144,69 @@ impl Builder {
     }
 }
 
+/// A sine generator `sin wτ` (two integrators in a loop), elements
+/// `S`, `NS`, `SIN`, `CS`, `NCS` with `suffix` appended; `SIN…` is its
+/// output. `w` is the frequency in `τ` and `sym` its symbol for the notes.
+/// `NS`, `SIN` and `NCS` are inverters here (no-ops on the unscaled
+/// machine); they are the amplifiers the scaled loop needs: at ωf*/βt =
+/// 200 rad/s of computer time an integrator's output is at most 10/200 of
+/// its input, so the loop's amplitude must be restored by amplifiers (gain
+/// ≤ 10 each), at least three of them (`docs/copying.md`, the scaled patch).
+fn sine_generator(b: &mut Builder, suffix: &str, w: f64, sym: &str) {
+    let id = |name: &str| format!("{name}{suffix}");
+    b.add(
+        &id("S"),
+        Element::Integrator {
+            inputs: vec![Input {
+                from: id("NCS"),
+                gain: w,
+                note: Some(format!("S{suffix}' = {sym}·cos {sym}τ (from −cos)")),
+            }],
+            ic: None,
+            note: Some(format!("sin {sym}τ")),
+        },
+    );
+    b.add(
+        &id("NS"),
+        Element::Inverter {
+            input: id("S"),
+            note: Some(format!(
+                "−sin {sym}τ (a rescaling stage of the scaled sine loop)"
+            )),
+        },
+    );
+    b.add(
+        &id("SIN"),
+        Element::Inverter {
+            input: id("NS"),
+            note: Some(format!(
+                "sin {sym}τ, the generator's output (a rescaling stage)"
+            )),
+        },
+    );
+    b.add(
+        &id("CS"),
+        Element::Integrator {
+            inputs: vec![Input {
+                from: id("SIN"),
+                gain: w,
+                note: Some(format!("C{suffix}' = −{sym}·sin {sym}τ")),
+            }],
+            ic: Some(MINUS_REF.into()),
+            note: Some(format!("cos {sym}τ; IC −(−1) = 1")),
+        },
+    );
+    b.add(
+        &id("NCS"),
+        Element::Inverter {
+            input: id("CS"),
+            note: Some(format!(
+                "−cos {sym}τ (a rescaling stage of the scaled sine loop)"
+            )),
+        },
+    );
+}
+
 /// As [`unscaled_patch`], with any stylus input (its breakpoints become
 /// the DFG's; more than 11 breakpoints make a patch that validates
 /// unscaled but would need more than one DFG when scaled).
@@ -160,6 +234,9 @@ pub fn unscaled_patch_with_input(
     let pes = p.pe_star();
     let phi = p.phi(u);
     let wfs = p.omega_f_star(omega_hat);
+    let pulsation = p.eps0 > 0.0;
+    let wf0s = p.omega_f0_star(omega_hat);
+    let phi_t = p.phi_t(u);
     // (5.2) solved for z*'': every term over α ω*²
     let cz = 1.0 / (al * ws * ws);
     // (5.13) solved for θ'': every term over K
@@ -195,50 +272,13 @@ pub fn unscaled_patch_with_input(
             note: note("x*(τ): TEMPCON's breakpoints (ω̂ t_i, x_i/u)"),
         },
     );
-    // --- the cutting-force fluctuation sin ωf*τ (2.9), (5.2): a sine
-    // generator, two integrators in a loop. `NS`, `SIN` and `NCS` are
-    // inverters here (no-ops on the unscaled machine); they are the
-    // amplifiers the scaled loop needs: at ωf*/βt = 200 rad/s of computer
-    // time an integrator's output is at most 10/200 of its input, so the
-    // loop's amplitude must be restored by amplifiers (gain ≤ 10 each), at
-    // least three of them (`docs/copying.md`, the scaled patch).
-    b.add(
-        "S",
-        Element::Integrator {
-            inputs: vec![inp("NCS", wfs, "S' = ωf*·cos ωf*τ (from −cos)")],
-            ic: None,
-            note: note("sin ωf*τ"),
-        },
-    );
-    b.add(
-        "NS",
-        Element::Inverter {
-            input: "S".into(),
-            note: note("−sin ωf*τ (a rescaling stage of the scaled sine loop)"),
-        },
-    );
-    b.add(
-        "SIN",
-        Element::Inverter {
-            input: "NS".into(),
-            note: note("sin ωf*τ, the generator's output (a rescaling stage)"),
-        },
-    );
-    b.add(
-        "CS",
-        Element::Integrator {
-            inputs: vec![inp("SIN", wfs, "C' = −ωf*·sin ωf*τ")],
-            ic: Some(MINUS_REF.into()),
-            note: note("cos ωf*τ; IC −(−1) = 1"),
-        },
-    );
-    b.add(
-        "NCS",
-        Element::Inverter {
-            input: "CS".into(),
-            note: note("−cos ωf*τ (a rescaling stage of the scaled sine loop)"),
-        },
-    );
+    // --- the cutting-force fluctuation sin ωf*τ (2.9), (5.2)
+    sine_generator(&mut b, "", wfs, "ωf*");
+    // --- the supply pulsation sin ωf0*τ (6.5): a second generator, wired
+    // as the first
+    if pulsation {
+        sine_generator(&mut b, "0", wf0s, "ωf0*");
+    }
     // --- the copying slide (5.2)
     b.add(
         "SGN",
@@ -404,6 +444,21 @@ pub fn unscaled_patch_with_input(
             "(5.13): −αs ω*² u* z*'', over K",
         ),
     ];
+    if pulsation {
+        b.add(
+            "THS0",
+            Element::Multiplier {
+                x: "NTH".into(),
+                y: "SIN0".into(),
+                note: note("θ·sin ωf0*τ (from −θ)"),
+            },
+        );
+        th_inputs.push(inp(
+            "THS0",
+            -p.k(u) * us * as_ * p.eps0 / kk,
+            "(5.13): −k u* a* θ·ε0 sin ωf0*τ (the pulsating supply in the flow force), over K",
+        ));
+    }
     if c0 != 0.0 {
         th_inputs.push(inp(
             PLUS_REF,
@@ -443,11 +498,25 @@ pub fn unscaled_patch_with_input(
         },
     );
     // --- valve flows (5.8)–(5.9): relays select each edge's radicand
+    // the supply over Ps, 1 (+ ε0 sin ωf0*τ with a pulsation, (6.5))
+    let supply = |p_in: &str, minus: &str, rest: &str| {
+        let mut v = vec![inp(MINUS_REF, 1.0, "1"), inp(p_in, 1.0, minus)];
+        if pulsation {
+            v.push(inp("SIN0", -p.eps0, "ε0 sin ωf0*τ (6.5)"));
+        }
+        let what = if pulsation {
+            format!("1 + ε0 sin ωf0*τ − {rest}")
+        } else {
+            format!("1 − {rest}")
+        };
+        (v, what)
+    };
+    let (ra1, ra1_what) = supply("P1", "−P1*", "P1*");
     b.add(
         "RA1",
         Element::Summer {
-            inputs: vec![inp(MINUS_REF, 1.0, "1"), inp("P1", 1.0, "−P1*")],
-            note: note("1 − P1* (5.8), y* ≥ z*"),
+            inputs: ra1,
+            note: Some(format!("{ra1_what} (5.8), y* ≥ z*")),
         },
     );
     b.add(
@@ -464,11 +533,12 @@ pub fn unscaled_patch_with_input(
             note: note("P2* − Pe* (5.8), y* ≥ z*"),
         },
     );
+    let (rb2, rb2_what) = supply("P2", "−P2*", "P2*");
     b.add(
         "RB2",
         Element::Summer {
-            inputs: vec![inp(MINUS_REF, 1.0, "1"), inp("P2", 1.0, "−P2*")],
-            note: note("1 − P2* (5.9), y* < z*"),
+            inputs: rb2,
+            note: Some(format!("{rb2_what} (5.9), y* < z*")),
         },
     );
     b.add(
@@ -522,13 +592,31 @@ pub fn unscaled_patch_with_input(
         },
     );
     // --- continuity (5.11)–(5.12)
+    if phi_t > 0.0 {
+        b.add(
+            "SQL",
+            Element::Function {
+                function: FixedFunction::Sqrt,
+                input: "DP".into(),
+                note: note("sgn(P1* − P2*)·√|P1* − P2*|: the turbulent leakage's root (§6.6)"),
+            },
+        );
+    }
     let cont = |q: &str| {
-        vec![
+        let mut v = vec![
             inp(q, 1.0, "Q* (from −Q*)"),
             inp("ZD", us * ws, "−u* ω* z*'"),
             inp("P1", phi, "−φ P1*"),
             inp("P2", -phi, "+φ P2*"),
-        ]
+        ];
+        if phi_t > 0.0 {
+            v.push(inp(
+                "SQL",
+                phi_t,
+                "−φt·sgn(P1* − P2*)·√|P1* − P2*| (turbulent leakage, §6.6)",
+            ));
+        }
+        v
     };
     b.add(
         "N1",
@@ -637,6 +725,22 @@ pub fn unscaled_patch_with_input(
         factor,
     };
     let end = input.duration();
+    // the faster generator sets the step limit (see SINE_STEP)
+    let w_max = if pulsation { wfs.max(wf0s) } else { wfs };
+    let mut extra = String::new();
+    if pulsation {
+        extra += &format!(
+            " Supply pulsation (6.5): ε0 = {}, ωf0 = {} rad/s (generator S0 CS0, into RA1, RB2 \
+             and the flow force through THS0).",
+            p.eps0, p.omega_f0
+        );
+    }
+    if phi_t > 0.0 {
+        extra += &format!(
+            " Turbulent leakage (§6.6): Ct = {} in⁴/(s·lb^½), φt = {phi_t} (SQL into N1, N2).",
+            p.Ct
+        );
+    }
     Ok(Patch {
         title: "Hydraulic copying system, unscaled (thesis Figure 22)".into(),
         notes: format!(
@@ -647,7 +751,7 @@ pub fn unscaled_patch_with_input(
              in inches (x = u·x*), ż in in/s (u ω̂ z*'), P1, P2 in psi (Ps·P*). \
              An input's note names the term of the equation it realises; summers and \
              integrators output minus their input sum, and each element's note says what it \
-             outputs. Generated by anacomp::copying::unscaled::unscaled_patch; regenerate, do not edit.",
+             outputs. Generated by anacomp::copying::unscaled::unscaled_patch; regenerate, do not edit.{extra}",
             wn = p.omega_n(),
         ),
         machine: Machine {
@@ -672,8 +776,8 @@ pub fn unscaled_patch_with_input(
             method: Method::DormandPrince {
                 rtol: RTOL,
                 atol: ATOL,
-                max_step: (wfs > 0.0 && SINE_STEP / wfs < omega_hat * RECORD_INTERVAL)
-                    .then(|| SINE_STEP / wfs),
+                max_step: (w_max > 0.0 && SINE_STEP / w_max < omega_hat * RECORD_INTERVAL)
+                    .then(|| SINE_STEP / w_max),
             },
             duration: omega_hat * end,
             record_interval: omega_hat * RECORD_INTERVAL,
