@@ -727,6 +727,7 @@ fn steps_beyond_the_methods_stability_on_a_mode_are_reported() {
     let found = check(&prog, &plan, &r).unwrap();
     assert_eq!(found.len(), 1, "{found:?}");
     let m = &found[0];
+    assert_eq!(m.effect, anacomp::analysis::steps::Effect::Grows);
     assert!((m.lambda.im.abs() - 1.0).abs() < 1e-6 && m.lambda.re.abs() < 1e-6);
     assert_eq!(m.integrators, ["I1", "I2"]);
     assert_eq!(m.step, r.largest_step);
@@ -740,9 +741,9 @@ fn steps_beyond_the_methods_stability_on_a_mode_are_reported() {
     // the run did grow, and by no more than the worst case
     let grown = amp(&r) / 8.0;
     assert!(
-        grown > GROWTH_LIMIT && grown <= m.run_growth,
+        grown > GROWTH_LIMIT && grown <= m.run_factor,
         "{grown} vs {}",
-        m.run_growth
+        m.run_factor
     );
     // the remedy the warning gives: the same rtol with max_step at the honest
     // step is not amplified; what is left of the amplitude's error (0.7 %)
@@ -787,7 +788,8 @@ fn steps_beyond_the_methods_stability_on_a_mode_are_reported() {
 fn the_copying_patch_at_a_loose_tolerance_stays_right_within_its_max_step() {
     // the bundled scaled patch carries max_step = 0.9/ωf* (computer time):
     // at rtol 3e-3 it gives the tight run's events and z within 1e-5 in
-    // (measured 3e-6 in); without it the steps reach h·ωf* = 1.44, the sine
+    // (measured 3e-6 in), though the sine generator is damped (warned);
+    // without it the steps reach h·ωf* = 1.44, the sine
     // generator is amplified 0.2 % a step and overloads within 1 s, the run
     // is warned about, and over the full 50 s z ends up a third of an inch
     // off with 408 854 events (the "event storm" of docs/speed.md)
@@ -806,9 +808,27 @@ fn the_copying_patch_at_a_loose_tolerance_stays_right_within_its_max_step() {
         "rtol: 3e-3,\n            atol: 1e-9,",
     );
     assert_ne!(loose, text);
+    // the cutting-force sine (S = 0.2 V·sin, CS = 0.4 V·cos) recorded too
+    let loose = loose.replace(
+        "    record: [\n",
+        "    record: [\n        (label: \"s\", signal: \"S\", unit: \"V\"),\n        (label: \"c\", signal: \"CS\", unit: \"V\"),\n",
+    );
     let (r, w) = run(&loose);
-    assert!(w.is_empty(), "{w:?}");
     assert_eq!(r.stats.events, tight.stats.events);
+    // inside the stability region DP5 damps the undamped generator by
+    // 1 − |R(0.9i)| = 2.5e-5 a step: the check predicts what is left after
+    // the run's 11 125 steps, all at max_step, and the record shows it
+    use anacomp::analysis::steps::{Effect, DAMPING_LIMIT};
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert_eq!(w[0].effect, Effect::Damps);
+    assert_eq!(w[0].integrators, ["S", "CS"]);
+    let k = r.times.len() - 1;
+    let left = (r.trace("s").unwrap().values[k] / 0.2).hypot(r.trace("c").unwrap().values[k] / 0.4);
+    assert!(
+        left < DAMPING_LIMIT && (w[0].run_factor - left).abs() < 0.01,
+        "{left} vs {}",
+        w[0].run_factor
+    );
     let z = |r: &anacomp::exec::Record| -> Vec<f64> {
         r.trace("z").unwrap().problem_values().collect()
     };

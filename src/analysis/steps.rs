@@ -15,11 +15,18 @@
 //! longest step from the method's own tableau, and reports the modes that
 //! the steps amplified beyond their true growth `|e^{hλ}|` (at least 1).
 //!
-//! A mode is reported when its amplification over the whole run, if every
-//! step had been the longest, would exceed [`GROWTH_LIMIT`]: the worst case
-//! of what the run could have done to it. The linearisation is taken at the
-//! start only; a mode that appears later (another switch state) is not
-//! seen.
+//! Inside the region the opposite happens too: DP5 damps an undamped mode
+//! by `1 − |R(iy)|` a step (2.5·10⁻⁵ at `y = 0.9`), well within each step's
+//! tolerance, and over 11 000 steps the copying patch's cutting-force sine
+//! at `rtol = 1e-3` keeps 76 % of its amplitude (measured: 0.7605). A mode
+//! that should keep at least half its amplitude over the run is reported
+//! when the steps leave less than [`DAMPING_LIMIT`] of it.
+//!
+//! Either is reported when its effect over the whole run, if every step had
+//! been the longest, passes [`GROWTH_LIMIT`] or [`DAMPING_LIMIT`]: the worst
+//! case of what the run could have done to the mode. The linearisation is
+//! taken at the start only; a mode that appears later (another switch
+//! state) is not seen.
 
 use super::{stability, state_at, AnalysisError};
 use crate::compile::Program;
@@ -33,9 +40,28 @@ use nalgebra::Complex;
 /// amplitude, the size of a trace's error a user would notice on a plot.
 pub const GROWTH_LIMIT: f64 = 1.01;
 
-/// A mode the run's longest step amplified.
+/// The same for damping: a mode that should keep at least half its
+/// amplitude over the run (an undamped sine generator keeps all of it) is
+/// reported when the steps leave less than this fraction of what it should
+/// keep.
+pub const DAMPING_LIMIT: f64 = 0.99;
+
+/// What the steps did to a mode beyond its true behaviour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Effect {
+    /// Amplified: `|R(hλ)| > max(1, |e^{hλ}|)`, outside the stability region.
+    Grows,
+    /// Damped a mode that persists (`|R(hλ)| < |e^{hλ}|`): inside the region,
+    /// but the amplitude is lost step by step (an error test passed each
+    /// step; the loss is the sum of the local errors).
+    Damps,
+}
+
+/// A mode the run's steps changed beyond its true growth or decay.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Amplified {
+    /// Grown or damped.
+    pub effect: Effect,
     /// The eigenvalue, per problem second.
     pub lambda: Complex<f64>,
     /// The integrators of the block the mode belongs to.
@@ -46,11 +72,13 @@ pub struct Amplified {
     pub amplification: f64,
     /// `|e^{hλ}|`, the true growth per step.
     pub exact: f64,
-    /// The worst-case growth over the run: `(|R| / max(1, |e^{hλ}|))^steps`
-    /// (`∞` if it overflows).
-    pub run_growth: f64,
-    /// The longest step (computer seconds) at which `|R(hλ)|` does not
-    /// exceed `max(1, |e^{hλ}|)`: a `max_step` that keeps the mode honest.
+    /// The worst case over the run, every step as long as the longest:
+    /// `(|R| / max(1, |e^{hλ}|))^steps` for [`Effect::Grows`],
+    /// `(|R| / |e^{hλ}|)^steps` for [`Effect::Damps`] (`∞` if it overflows).
+    pub run_factor: f64,
+    /// The longest step (computer seconds) that keeps the mode honest: for
+    /// growth, `|R(hλ)| ≤ max(1, |e^{hλ}|)`; for damping, a run of the same
+    /// length in such steps keeping [`DAMPING_LIMIT`] of the amplitude.
     pub stable_step: f64,
 }
 
@@ -84,9 +112,10 @@ pub fn amplification(method: &Method, z: Complex<f64>) -> f64 {
     }
 }
 
-/// The modes of `prog` at its initial state that `record`'s longest step
-/// amplified beyond [`GROWTH_LIMIT`] over the run, worst first (empty if
-/// none, or if the record took no step).
+/// The modes of `prog` at its initial state that `record`'s steps, all
+/// taken as its longest, would have grown beyond [`GROWTH_LIMIT`] or
+/// damped below [`DAMPING_LIMIT`] of their true course over the run, worst
+/// first (empty if none, or if the record took no step).
 ///
 /// # Errors
 /// The initial state cannot be found or linearised.
@@ -107,18 +136,32 @@ pub fn check(
     let mut out = Vec::new();
     for m in &s.modes {
         let lc = m.lambda / ts; // per computer second
-        let exact = (h * lc.re).exp().max(1.0);
+        let true_step = |k: f64| (k * lc.re).exp();
         let amp = amplification(method, lc * h);
-        let excess = amp / exact;
-        if excess.is_nan() || excess <= 1.0 {
+        let (effect, run_factor) = if amp > true_step(h).max(1.0) {
+            let f = (steps * (amp / true_step(h).max(1.0)).ln()).exp();
+            if f <= GROWTH_LIMIT {
+                continue;
+            }
+            (Effect::Grows, f)
+        } else if amp < true_step(h) && (steps * h * lc.re).exp() >= 0.5 {
+            let f = (steps * (amp / true_step(h)).ln()).exp();
+            if f >= DAMPING_LIMIT {
+                continue;
+            }
+            (Effect::Damps, f)
+        } else {
             continue;
-        }
-        let run_growth = (steps * excess.ln()).exp();
-        if run_growth <= GROWTH_LIMIT {
-            continue;
-        }
-        // bisect for the longest honest step below h (|R| ≤ |e^{hλ}| near 0)
-        let honest = |k: f64| amplification(method, lc * k) <= (k * lc.re).exp().max(1.0);
+        };
+        // bisect for the longest honest step below h (honest near 0); a
+        // run of the same length takes steps·h/k steps of k
+        let honest = |k: f64| {
+            let a = amplification(method, lc * k);
+            match effect {
+                Effect::Grows => a <= true_step(k).max(1.0),
+                Effect::Damps => (steps * h / k * (a / true_step(k)).ln()).exp() >= DAMPING_LIMIT,
+            }
+        };
         let (mut lo, mut hi) = (0.0, h);
         for _ in 0..60 {
             let mid = 0.5 * (lo + hi);
@@ -129,16 +172,18 @@ pub fn check(
             }
         }
         out.push(Amplified {
+            effect,
             lambda: m.lambda,
             integrators: s.blocks[m.block].names.clone(),
             step: h,
             amplification: amp,
-            exact,
-            run_growth,
+            exact: true_step(h),
+            run_factor,
             stable_step: lo,
         });
     }
-    out.sort_by(|a, b| b.run_growth.total_cmp(&a.run_growth));
+    // the largest departure first (a factor 2 and a factor 1/2 alike)
+    out.sort_by(|a, b| b.run_factor.ln().abs().total_cmp(&a.run_factor.ln().abs()));
     // a complex pair is one mode: keep the upper half-plane's
     out.dedup_by(|a, b| a.lambda.re == b.lambda.re && a.lambda.im == -b.lambda.im);
     Ok(out)

@@ -658,24 +658,36 @@ pub(crate) fn warn_amplified_modes(
         patch::Method::DormandPrince { .. } => "Dormand–Prince",
     };
     for m in &found {
-        let growth = if m.run_growth.is_finite() && m.run_growth < 1e6 {
-            format!("×{:.3}", m.run_growth)
-        } else {
-            "unbounded".into()
+        let (verb, over) = match m.effect {
+            crate::analysis::steps::Effect::Grows => (
+                "amplifies",
+                if m.run_factor.is_finite() && m.run_factor < 1e6 {
+                    format!("at most ×{:.3} beyond its true course", m.run_factor)
+                } else {
+                    "without bound".into()
+                },
+            ),
+            crate::analysis::steps::Effect::Damps => (
+                "damps",
+                format!(
+                    "down to {:.1} % of its true amplitude",
+                    100.0 * m.run_factor
+                ),
+            ),
         };
         eprintln!(
-            "{}: warning: {method} at the run's longest step h = {:.4e} s amplifies the mode \
-             λ = {:.4e} {:+.4e}i 1/s (problem time) of {} (linearised at the initial state) by {:.4} % a step, \
-             where it should grow by {:.4} %; over {} steps at most {growth}. The result may be \
-             wrong although every step passed the error test: keep the step at most {:.3e} s \
+            "{}: warning: {method} at the run's longest step h = {:.4e} s {verb} the mode \
+             λ = {:.4e} {:+.4e}i 1/s (problem time) of {} (linearised at the initial state): \
+             {:.6} a step where the mode itself gives {:.6}; over {} steps {over}. The result may \
+             be wrong although every step passed the error test: keep the step at most {:.3e} s \
              (`max_step` in the run's method) or tighten rtol.",
             path.display(),
             m.step,
             m.lambda.re,
             m.lambda.im.abs(),
             m.integrators.join(", "),
-            100.0 * (m.amplification - 1.0),
-            100.0 * (m.exact - 1.0),
+            m.amplification,
+            m.exact,
             record.stats.steps,
             m.stable_step,
         );
