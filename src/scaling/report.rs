@@ -207,6 +207,22 @@ pub struct Realisation {
 }
 
 impl Realisation {
+    /// `src` itself for the factor `exact` (set so far: `value`), before an
+    /// inverter, pot, gain or amplifier is chosen.
+    pub fn from_source(src: &str, exact: f64, value: f64) -> Realisation {
+        Realisation {
+            source: src.to_string(),
+            inverter: None,
+            pot: None,
+            gain: 1.0,
+            amplifier: None,
+            signal: src.to_string(),
+            exact,
+            value,
+            dropped: false,
+        }
+    }
+
     /// `|value − exact|`.
     pub fn abs_error(&self) -> f64 {
         (self.value - self.exact).abs()

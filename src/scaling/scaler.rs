@@ -843,17 +843,7 @@ impl<'a> Scaler<'a> {
         force10: bool,
         note: &str,
     ) -> Result<Realisation, Problem> {
-        let mut r = Realisation {
-            source: src.to_string(),
-            inverter: None,
-            pot: None,
-            gain: 1.0,
-            amplifier: None,
-            signal: src.to_string(),
-            exact,
-            value: 0.0,
-            dropped: false,
-        };
+        let mut r = Realisation::from_source(src, exact, 0.0);
         if exact == 0.0 {
             r.dropped = true;
             r.gain = 0.0;
@@ -902,17 +892,7 @@ impl<'a> Scaler<'a> {
         src: &str,
         note: &str,
     ) -> Result<Realisation, Problem> {
-        let mut r = Realisation {
-            source: src.to_string(),
-            inverter: None,
-            pot: None,
-            gain: 1.0,
-            amplifier: None,
-            signal: src.to_string(),
-            exact: k,
-            value: k,
-            dropped: false,
-        };
+        let mut r = Realisation::from_source(src, k, k);
         let m = k.abs();
         if k == 0.0 {
             let id = self.unique(base);
