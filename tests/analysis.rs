@@ -878,6 +878,28 @@ fn run_warns_about_steps_that_amplify_a_mode() {
     // the bundled patch at its own settings: no warning
     let (code, _, err) = anacomp(&["run", "patches/sine_generator.ron", "-q"]);
     assert!(code == 0 && !err.contains("warning"), "{err}");
+    // a sweep says it once for all its runs, with the worst
+    let sweep = |p: &str| {
+        anacomp(&[
+            "sweep",
+            p,
+            "--param",
+            "W1.setting",
+            "--values",
+            "1,0.9",
+            "--metrics",
+            "peak",
+            "-q",
+        ])
+    };
+    let (code, _, err) = sweep(path.to_str().unwrap());
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("warning: in 2 of 2 runs") && err.contains("of I1, I2"),
+        "{err}"
+    );
+    let (code, _, err) = sweep("patches/sine_generator.ron");
+    assert!(code == 0 && !err.contains("warning"), "{err}");
 }
 
 #[test]

@@ -397,6 +397,10 @@ pub struct SweepRow {
     pub metrics: Vec<f64>,
     /// Why a metric is missing, if one is.
     pub error: Option<String>,
+    /// The modes the run's steps grew or damped beyond their true course
+    /// ([`super::steps::check`]; empty if none, if there was no run, or if
+    /// the initial state could not be linearised).
+    pub steps: Vec<super::steps::Amplified>,
 }
 
 /// A step budget for the runs of a sweep or border search: `factor` times
@@ -575,6 +579,14 @@ fn merit(built: &Built, record: &Record) -> Result<crate::copying::Merit, Analys
 /// # Errors
 /// The first failure; [`sweep`] keeps going and records it instead.
 pub fn run_point(spec: &SweepSpec, value: f64) -> Result<Vec<f64>, AnalysisError> {
+    measure(spec, value).map(|(metrics, _)| metrics)
+}
+
+/// [`run_point`] and what the run's steps did to the modes.
+fn measure(
+    spec: &SweepSpec,
+    value: f64,
+) -> Result<(Vec<f64>, Vec<super::steps::Amplified>), AnalysisError> {
     let mut a = spec.fixed.clone();
     a.push((spec.param.clone(), value));
     let built = spec.run.apply(spec.system.build(&a)?)?;
@@ -650,6 +662,10 @@ pub fn run_point(spec: &SweepSpec, value: f64) -> Result<Vec<f64>, AnalysisError
         }
         _ => None,
     };
+    let steps = match &record {
+        Some(Ok(r)) => super::steps::check(&prog, &plan, r).unwrap_or_default(),
+        _ => Vec::new(),
+    };
     let mut out = Vec::with_capacity(spec.metrics.len());
     for m in &spec.metrics {
         let rec = || -> Result<&Record, AnalysisError> {
@@ -700,7 +716,7 @@ pub fn run_point(spec: &SweepSpec, value: f64) -> Result<Vec<f64>, AnalysisError
         };
         out.push(v);
     }
-    Ok(out)
+    Ok((out, steps))
 }
 
 /// Run every spec over its values in parallel. `progress` is called once
@@ -717,16 +733,18 @@ pub fn sweep(specs: &[SweepSpec], progress: &(dyn Fn() + Sync)) -> Vec<Vec<Sweep
         .map(|&(s, k)| {
             let spec = &specs[s];
             let value = spec.values[k];
-            let row = match run_point(spec, value) {
-                Ok(metrics) => SweepRow {
+            let row = match measure(spec, value) {
+                Ok((metrics, steps)) => SweepRow {
                     value,
                     metrics,
                     error: None,
+                    steps,
                 },
                 Err(e) => SweepRow {
                     value,
                     metrics: vec![f64::NAN; spec.metrics.len()],
                     error: Some(e.to_string()),
+                    steps: Vec::new(),
                 },
             };
             progress();
