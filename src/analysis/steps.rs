@@ -49,7 +49,7 @@ pub const DAMPING_LIMIT: f64 = 0.99;
 /// What the steps did to a mode beyond its true behaviour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Effect {
-    /// Amplified: `|R(hλ)| > max(1, |e^{hλ}|)`, outside the stability region.
+    /// Departure: `|R(hλ)| > max(1, |e^{hλ}|)`, outside the stability region.
     Grows,
     /// Damped a mode that persists (`|R(hλ)| < |e^{hλ}|`): inside the region,
     /// but the amplitude is lost step by step (an error test passed each
@@ -59,7 +59,7 @@ pub enum Effect {
 
 /// A mode the run's steps changed beyond its true growth or decay.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Amplified {
+pub struct Departure {
     /// Grown or damped.
     pub effect: Effect,
     /// The eigenvalue, per problem second.
@@ -80,6 +80,32 @@ pub struct Amplified {
     /// growth, `|R(hλ)| ≤ max(1, |e^{hλ}|)`; for damping, a run of the same
     /// length in such steps keeping [`DAMPING_LIMIT`] of the amplitude.
     pub stable_step: f64,
+}
+
+impl Departure {
+    /// How far the run's steps took the mode from its true course: the
+    /// magnitude of `ln(run_factor)`, so that ×2 and ×½ count alike.
+    pub fn size(&self) -> f64 {
+        self.run_factor.ln().abs()
+    }
+
+    /// What the steps did to the mode, in words: "amplify it up to ×4.6",
+    /// "leave 75.9 % of its amplitude".
+    pub fn effect_text(&self) -> String {
+        match self.effect {
+            Effect::Grows if self.run_factor.is_finite() && self.run_factor < 1e6 => {
+                format!(
+                    "amplify it up to ×{:.3} beyond its true course",
+                    self.run_factor
+                )
+            }
+            Effect::Grows => "amplify it without bound".into(),
+            Effect::Damps => format!(
+                "leave {:.1} % of its true amplitude",
+                100.0 * self.run_factor
+            ),
+        }
+    }
 }
 
 /// `|R(z)|`, the stability function of `method` at `z = hλ`, from the
@@ -123,7 +149,7 @@ pub fn check(
     prog: &Program,
     plan: &RunPlan,
     record: &Record,
-) -> Result<Vec<Amplified>, AnalysisError> {
+) -> Result<Vec<Departure>, AnalysisError> {
     let h = record.largest_step;
     let steps = record.stats.steps as f64;
     if h <= 0.0 || prog.n_states() == 0 {
@@ -171,7 +197,7 @@ pub fn check(
                 hi = mid;
             }
         }
-        out.push(Amplified {
+        out.push(Departure {
             effect,
             lambda: m.lambda,
             integrators: s.blocks[m.block].names.clone(),
@@ -183,7 +209,7 @@ pub fn check(
         });
     }
     // the largest departure first (a factor 2 and a factor 1/2 alike)
-    out.sort_by(|a, b| b.run_factor.ln().abs().total_cmp(&a.run_factor.ln().abs()));
+    out.sort_by(|a, b| b.size().total_cmp(&a.size()));
     // a complex pair is one mode: keep the upper half-plane's
     out.dedup_by(|a, b| a.lambda.re == b.lambda.re && a.lambda.im == -b.lambda.im);
     Ok(out)

@@ -400,7 +400,7 @@ pub struct SweepRow {
     /// The modes the run's steps grew or damped beyond their true course
     /// ([`super::steps::check`]; empty if none, if there was no run, or if
     /// the initial state could not be linearised).
-    pub steps: Vec<super::steps::Amplified>,
+    pub steps: Vec<super::steps::Departure>,
 }
 
 /// A step budget for the runs of a sweep or border search: `factor` times
@@ -586,7 +586,7 @@ pub fn run_point(spec: &SweepSpec, value: f64) -> Result<Vec<f64>, AnalysisError
 fn measure(
     spec: &SweepSpec,
     value: f64,
-) -> Result<(Vec<f64>, Vec<super::steps::Amplified>), AnalysisError> {
+) -> Result<(Vec<f64>, Vec<super::steps::Departure>), AnalysisError> {
     let mut a = spec.fixed.clone();
     a.push((spec.param.clone(), value));
     let built = spec.run.apply(spec.system.build(&a)?)?;

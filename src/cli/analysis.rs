@@ -803,37 +803,24 @@ pub(super) fn sweep(a: &SweepArgs) -> Result<ExitCode, Failure> {
 /// One line on stderr if the steps of some runs grew or damped a mode
 /// beyond its true course (`analysis::steps`), with the worst case.
 fn warn_steps(rows: &[Vec<SweepRow>], total: u64) {
-    use crate::analysis::steps::Effect;
-    let hit: Vec<(f64, &crate::analysis::steps::Amplified)> = rows
+    // `check` lists each run's departures largest first
+    let hit: Vec<(f64, &crate::analysis::steps::Departure)> = rows
         .iter()
         .flatten()
-        .filter_map(|r| {
-            r.steps
-                .iter()
-                .max_by(|a, b| a.run_factor.ln().abs().total_cmp(&b.run_factor.ln().abs()))
-                .map(|m| (r.value, m))
-        })
+        .filter_map(|r| r.steps.first().map(|m| (r.value, m)))
         .collect();
-    let Some(&(value, worst)) = hit.iter().max_by(|a, b| {
-        a.1.run_factor
-            .ln()
-            .abs()
-            .total_cmp(&b.1.run_factor.ln().abs())
-    }) else {
+    let Some(&(value, worst)) = hit.iter().max_by(|a, b| a.1.size().total_cmp(&b.1.size())) else {
         return;
-    };
-    let what = match worst.effect {
-        Effect::Grows => format!("amplify it up to ×{:.3}", worst.run_factor),
-        Effect::Damps => format!("leave {:.1} % of its amplitude", 100.0 * worst.run_factor),
     };
     eprintln!(
         "warning: in {} of {total} runs the steps change a mode beyond its true course; the worst \
-         (at {value}): the mode of {} at the longest step {:.3e} s, where they {what}. Those runs' \
+         (at {value}): the mode of {} at the longest step {:.3e} s, where they {}. Those runs' \
          traces of it may be wrong although every step passed the error test: lower max_step to \
          {:.3e} s or tighten --rtol (`anacomp run` on one of them says more).",
         hit.len(),
         worst.integrators.join(", "),
         worst.step,
+        worst.effect_text(),
         worst.stable_step,
     );
 }

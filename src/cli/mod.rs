@@ -626,7 +626,7 @@ fn run(a: &RunArgs) -> Result<ExitCode, Failure> {
             );
         }
     }
-    warn_amplified_modes(&a.patch, &prog, &plan, &record);
+    warn_departing_modes(&a.patch, &prog, &plan, &record);
     write_outputs(a, &record)?;
     if a.fail_on_overload && !record.overloads.is_empty() {
         return Ok(ExitCode::from(1));
@@ -634,10 +634,10 @@ fn run(a: &RunArgs) -> Result<ExitCode, Failure> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Warn (stderr) about modes the run's longest step amplified beyond their
-/// true growth: a result that may be wrong although every step passed the
+/// Warn (stderr) about modes the run's steps grew or damped beyond their
+/// true course: a result that may be wrong although every step passed the
 /// error test (`analysis::steps`).
-pub(crate) fn warn_amplified_modes(
+fn warn_departing_modes(
     path: &Path,
     prog: &crate::compile::Program,
     plan: &RunPlan,
@@ -658,27 +658,10 @@ pub(crate) fn warn_amplified_modes(
         patch::Method::DormandPrince { .. } => "Dormand–Prince",
     };
     for m in &found {
-        let (verb, over) = match m.effect {
-            crate::analysis::steps::Effect::Grows => (
-                "amplifies",
-                if m.run_factor.is_finite() && m.run_factor < 1e6 {
-                    format!("at most ×{:.3} beyond its true course", m.run_factor)
-                } else {
-                    "without bound".into()
-                },
-            ),
-            crate::analysis::steps::Effect::Damps => (
-                "damps",
-                format!(
-                    "down to {:.1} % of its true amplitude",
-                    100.0 * m.run_factor
-                ),
-            ),
-        };
         eprintln!(
-            "{}: warning: {method} at the run's longest step h = {:.4e} s {verb} the mode \
+            "{}: warning: {method} at the run's longest step h = {:.4e} s changes the mode \
              λ = {:.4e} {:+.4e}i 1/s (problem time) of {} (linearised at the initial state): \
-             {:.6} a step where the mode itself gives {:.6}; over {} steps {over}. The result may \
+             {:.6} a step where the mode itself gives {:.6}; over {} steps they {}. The result may \
              be wrong although every step passed the error test: keep the step at most {:.3e} s \
              (`max_step` in the run's method) or tighten rtol.",
             path.display(),
@@ -689,6 +672,7 @@ pub(crate) fn warn_amplified_modes(
             m.amplification,
             m.exact,
             record.stats.steps,
+            m.effect_text(),
             m.stable_step,
         );
     }
