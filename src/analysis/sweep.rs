@@ -210,11 +210,14 @@ pub enum Metric {
     Border,
     /// `Δe` (in) at the border value.
     BorderDeltaE,
+    /// The run's steps, accepted and rejected: its cost, and what the
+    /// step budget (`--max-steps auto`) is a multiple of.
+    Steps,
 }
 
 impl Metric {
     /// Every metric with its command-line name.
-    pub const ALL: [(Metric, &'static str); 10] = [
+    pub const ALL: [(Metric, &'static str); 11] = [
         (Metric::DeltaE, "de"),
         (Metric::DeltaD, "dd"),
         (Metric::Delta1, "d1"),
@@ -225,6 +228,7 @@ impl Metric {
         (Metric::Decrement, "decrement"),
         (Metric::Border, "border"),
         (Metric::BorderDeltaE, "border-de"),
+        (Metric::Steps, "steps"),
     ];
 
     /// The command-line name.
@@ -265,6 +269,7 @@ impl Metric {
             Metric::Decrement => "decrement per cycle",
             Metric::Border => "border value",
             Metric::BorderDeltaE => "Δe at the border (in)",
+            Metric::Steps => "steps (accepted and rejected)",
         }
     }
 }
@@ -600,6 +605,7 @@ fn measure(
                 | Metric::Delta2
                 | Metric::Peak
                 | Metric::Decrement
+                | Metric::Steps
         )
     });
     let record = if needs_run {
@@ -690,6 +696,10 @@ fn measure(
             Metric::Peak => {
                 let r = rec()?;
                 r.peaks.iter().map(|p| p.peak).fold(0.0, f64::max) / prog.reference
+            }
+            Metric::Steps => {
+                let r = rec()?;
+                (r.stats.steps + r.stats.rejected) as f64
             }
             Metric::Decrement => match (&record, &spec.probe.kick) {
                 (_, Some(_)) => growth(&built, &spec.probe)?,

@@ -34,8 +34,9 @@ impl From<AnalysisError> for Failure {
 
 /// `--max-steps auto`: each run of a sweep or border search may take this
 /// many times the steps of the unchanged system's run. Over the ranges of the
-/// copying system's studies (`docs/analysis.md`) a run takes 0.12× (ωf = 100)
-/// to 2.0× (ωf = 4000, v = 1) the nominal steps, and 8× with Fw = 2000 lb,
+/// copying system's studies (`docs/analysis.md`; `sweep --metrics steps`) a
+/// run takes 0.12× (ωf = 100) to 2.0× (ωf = 4000, v = 1) the nominal steps,
+/// and 8× with Fw = 2000 lb,
 /// beyond what the piston can push; a run that needs more than twenty times
 /// is crawling (a step pinned by a chattering or near-singular point).
 const AUTO_BUDGET: f64 = 20.0;
@@ -641,7 +642,7 @@ pub(super) struct SweepArgs {
     #[arg(long, value_name = "NAME=V1,V2,...")]
     family: Option<String>,
     /// The metrics, comma-separated: de, dd, d1, d2, peak, maxre, stable,
-    /// decrement, border, border-de.
+    /// decrement, border, border-de, steps.
     #[arg(long, default_value = "de")]
     metrics: String,
     #[command(flatten)]
