@@ -717,9 +717,7 @@ fn measure(
                 (Some(b), Some(bs)) => {
                     let mut a2 = a.clone();
                     a2.push((bs.param.clone(), b.value));
-                    let built2 = spec.run.apply(spec.system.build(&a2)?)?;
-                    let (p2, plan2) = compile_plan(&built2.patch)?;
-                    merit(&built2, &run(&p2, &plan2)?)?.delta_e
+                    merit_of(&spec.run.apply(spec.system.build(&a2)?)?)?.delta_e
                 }
                 _ => f64::NAN,
             },

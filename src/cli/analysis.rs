@@ -535,7 +535,8 @@ pub(super) fn stability(a: &StabilityArgs) -> Result<ExitCode, Failure> {
                 st.value, probe.signal, st.measure
             );
         }
-        let built = system.build(&[(param.clone(), b.value)])?;
+        // the border's run with the same settings as the search's
+        let built = spec.run.apply(system.build(&[(param.clone(), b.value)])?)?;
         if let Ok(merit) = crate::analysis::sweep::merit_of(&built) {
             println!(
                 "  at the border: Δe = {:.5e} in{}",
