@@ -13,7 +13,7 @@
 //! point, so the relay passes a fixed mixture of its two inputs (for dry
 //! friction, the friction force of the stuck slide is held at its value).
 
-use super::start::{final_state, program_from, settings_to};
+use super::start::{final_state, settings_to};
 use super::structure;
 use super::AnalysisError;
 use crate::compile::{EvalFault, Program, SwitchKind, Workspace};
@@ -439,12 +439,4 @@ pub fn state_index(prog: &Program, id: &str) -> Result<usize, AnalysisError> {
                     .join(", ")
             ))
         })
-}
-
-/// `prog` restarted at `op.x` ([`program_from`]), for runs from the point.
-///
-/// # Errors
-/// As [`program_from`].
-pub fn restart(prog: &Program, op: &OperatingPoint) -> Result<Program, AnalysisError> {
-    program_from(prog, &op.x)
 }

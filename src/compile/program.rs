@@ -286,8 +286,6 @@ pub struct Workspace {
     pub sdot: (f64, f64),
     /// The fault of the last evaluation, if any.
     pub fault: Option<EvalFault>,
-    /// Number of single passes over the tape since the workspace was made.
-    pub passes: u64,
     sig2: Vec<f64>,
     dx2: Vec<f64>,
     xp: Vec<f64>,
@@ -324,7 +322,6 @@ impl Program {
             alpha: 0.0,
             sdot: (0.0, 0.0),
             fault: None,
-            passes: 0,
             sig2: vec![0.0; n],
             dx2: vec![0.0; self.n_states()],
             xp: vec![0.0; self.n_states()],
@@ -384,7 +381,6 @@ impl Program {
         if let Some(tape) = &ws.tape {
             if self.ideal() && self.high_gains.is_empty() && tape.sliding(&ws.modes).is_none() {
                 sig_refs(self.reference, &mut ws.sig);
-                ws.passes += 1;
                 tape.pass(
                     self,
                     x,
@@ -519,7 +515,6 @@ impl Program {
             return self.pass_general(x, operate, ws, sig, dx);
         }
         if let (Some(tape), true) = (&ws.tape, self.high_gains.is_empty()) {
-            ws.passes += 1;
             return tape.pass(
                 self,
                 x,
@@ -594,7 +589,6 @@ impl Program {
 
     /// Execute the tape once (high-gain outputs already in `sig`).
     fn run_ops(&self, ws: &mut Workspace, sig: &mut [f64]) {
-        ws.passes += 1;
         if !self.ideal() {
             return self.run_ops_general(ws, sig);
         }

@@ -1060,7 +1060,13 @@ impl<'p> Executor<'p> {
                 Ok(true)
             }
             Solver::Dp { rtol, atol, .. } => {
-                let rows: [&[f64]; 5] = [&dp::A2, &dp::A3, &dp::A4, &dp::A5, &dp::A6];
+                let rows: [&[f64]; 5] = [
+                    &dp::A[1][..1],
+                    &dp::A[2][..2],
+                    &dp::A[3][..3],
+                    &dp::A[4][..4],
+                    &dp::A[5][..5],
+                ];
                 for (s, row) in rows.iter().enumerate() {
                     stage_point(&mut self.xi, &self.x, &self.f, &self.k, row, h);
                     self.eval_stage(self.t + dp::C[s + 1] * h)?;
@@ -1068,7 +1074,7 @@ impl<'p> Executor<'p> {
                 }
                 // k[0..5] are stages 2..6; every vector sliced to n so that
                 // the loops index without bounds checks
-                let b = dp::A7;
+                let b = dp::A[6];
                 let (x, f) = (&self.x[..n], &self.f[..n]);
                 let (k1, k2, k3, k4) = (
                     &self.k[1][..n],

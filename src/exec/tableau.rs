@@ -43,18 +43,6 @@ pub mod dp {
             11.0 / 84.0,
         ],
     ];
-    /// Row 2 of `A`.
-    pub const A2: [f64; 1] = [A[1][0]];
-    /// Row 3 of `A`.
-    pub const A3: [f64; 2] = [A[2][0], A[2][1]];
-    /// Row 4 of `A`.
-    pub const A4: [f64; 3] = [A[3][0], A[3][1], A[3][2]];
-    /// Row 5 of `A`.
-    pub const A5: [f64; 4] = [A[4][0], A[4][1], A[4][2], A[4][3]];
-    /// Row 6 of `A`.
-    pub const A6: [f64; 5] = [A[5][0], A[5][1], A[5][2], A[5][3], A[5][4]];
-    /// Row 7 of `A` = the 5th-order weights `b` (FSAL).
-    pub const A7: [f64; 6] = A[6];
     /// Error weights `b − b̂` (5th minus embedded 4th order), `e1..e7`.
     pub const E: [f64; 7] = [
         71.0 / 57600.0,
