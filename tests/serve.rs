@@ -826,15 +826,18 @@ fn no_request_reaches_another_file() {
         let (code, body) = f.get(path);
         assert_eq!(code, 400, "{path}: {body}");
     }
+    // a path in the query is refused and never written
+    let dir = tempfile::tempdir().unwrap();
+    let target = dir.path().join("x.ron");
     let (code, _) = request(
         f.addr(),
         "POST",
-        "/api/save?file=/tmp/x.ron",
+        &format!("/api/save?file={}", target.display()),
         Some("application/json"),
         "{}",
     );
     assert_eq!(code, 400);
-    assert!(!std::path::Path::new("/tmp/x.ron").exists() || code == 400);
+    assert!(!target.exists(), "the server wrote {}", target.display());
 }
 
 #[test]

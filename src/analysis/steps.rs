@@ -49,7 +49,7 @@ pub const DAMPING_LIMIT: f64 = 0.99;
 /// What the steps did to a mode beyond its true behaviour.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Effect {
-    /// Departure: `|R(hλ)| > max(1, |e^{hλ}|)`, outside the stability region.
+    /// Amplified: `|R(hλ)| > max(1, |e^{hλ}|)`, outside the stability region.
     Grows,
     /// Damped a mode that persists (`|R(hλ)| < |e^{hλ}|`): inside the region,
     /// but the amplitude is lost step by step (an error test passed each

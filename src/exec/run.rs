@@ -428,7 +428,8 @@ impl<'p> Executor<'p> {
     /// schedule in the mode it has at that time (in IC the carried outputs
     /// give way to the ICs; HOLD holds them). The first sample is at
     /// `from.t` itself, with this program's outputs there; the record holds
-    /// only what follows. Later repetitions start from IC as usual.
+    /// that sample and what follows, nothing before `from.t`. Later
+    /// repetitions start from IC as usual.
     ///
     /// # Errors
     /// As [`Executor::run`]; and `from` with a time that is not finite or

@@ -434,7 +434,7 @@ fn save(shared: &Shared, v: &Value) -> Reply {
             "this patch has no file (serve was started without one)",
         );
     };
-    let on_disk = std::fs::read_to_string(&path).ok();
+    let on_disk = crate::patch::io::read_text(&path).ok();
     if on_disk != doc.disk {
         return error(
             409,
