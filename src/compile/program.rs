@@ -507,15 +507,12 @@ impl Program {
     /// every instruction, the integrators' derivatives.
     fn pass(&self, x: &[f64], operate: bool, ws: &mut Workspace, sig: &mut [f64], dx: &mut [f64]) {
         sig_refs(self.reference, sig);
-        // The ideal machine (no imperfections, no saturation) is the common
-        // case: its loops skip the per-element checks, computing the same
-        // values as the general loops, which are kept out of line so that
-        // the ideal pass stays small.
-        if !self.ideal() {
-            return self.pass_general(x, operate, ws, sig, dx);
-        }
-        if let (Some(tape), true) = (&ws.tape, self.high_gains.is_empty()) {
-            return tape.pass(
+        // The ideal machine (no imperfections, no saturation) without
+        // high-gain amplifiers is the common case: its tape computes the
+        // same values as the general loops, which on the ideal machine add
+        // nothing and limit nothing.
+        match &ws.tape {
+            Some(tape) if self.ideal() && self.high_gains.is_empty() => tape.pass(
                 self,
                 x,
                 operate,
@@ -524,28 +521,14 @@ impl Program {
                 &mut ws.fault,
                 sig,
                 dx,
-            );
-        }
-        for (integ, &v) in self.integrators.iter().zip(x) {
-            sig[integ.out as usize] = v;
-        }
-        if self.high_gains.is_empty() {
-            self.run_ops(ws, sig);
-        } else {
-            self.solve_high_gains(ws, sig);
-        }
-        for (integ, d) in self.integrators.iter().zip(dx.iter_mut()) {
-            // `0.0 −`, not `−`: the general pass's zero drift, to the bit
-            *d = if operate {
-                0.0 - self.sum(integ.terms, sig)
-            } else {
-                0.0
-            };
+            ),
+            _ => self.pass_general(x, operate, ws, sig, dx),
         }
     }
 
-    /// [`Program::pass`] on an imperfect or saturating machine: offsets,
-    /// noise and drift added, outputs and integrators limited.
+    /// [`Program::pass`] without the tape: on an imperfect or saturating
+    /// machine offsets, noise and drift added, outputs and integrators
+    /// limited.
     #[inline(never)]
     fn pass_general(
         &self,
@@ -589,20 +572,16 @@ impl Program {
 
     /// Execute the tape once (high-gain outputs already in `sig`).
     fn run_ops(&self, ws: &mut Workspace, sig: &mut [f64]) {
-        if !self.ideal() {
-            return self.run_ops_general(ws, sig);
-        }
-        if let Some(tape) = &ws.tape {
-            return tape.run_ops(self, &ws.modes, ws.alpha, &mut ws.fault, sig);
-        }
-        // the ideal machine: each output is the element's value
-        for op in &self.ops {
-            let (out, v) = self.op_value(op, &ws.modes, ws.alpha, &mut ws.fault, sig);
-            sig[out as usize] = v;
+        match &ws.tape {
+            Some(tape) if self.ideal() => {
+                tape.run_ops(self, &ws.modes, ws.alpha, &mut ws.fault, sig)
+            }
+            _ => self.run_ops_general(ws, sig),
         }
     }
 
-    /// [`Program::run_ops`] on an imperfect or saturating machine.
+    /// [`Program::run_ops`] without the tape: every instruction, with an
+    /// imperfect machine's offsets and noise and a realistic one's limits.
     #[inline(never)]
     fn run_ops_general(&self, ws: &mut Workspace, sig: &mut [f64]) {
         let r = self.reference;
