@@ -183,8 +183,10 @@ async function main() {
   // X–Y
   await click("[data-mode=op]");
   await click("#xy");
-  await until(`document.querySelector("#xy").checked && draws > 0`, "X–Y mode");
+  await until(`document.querySelector("#xy").checked && drawnXY !== null && drawnXY[0] === patch.xy[0][0] && drawnXY[1] === patch.xy[0][1]`,
+    "X–Y mode draws the patch's pair");
   await click("#xy");
+  await until(`drawnXY === null`, "and back to the strip chart");
 
   if (shot) {
     // the picture for the docs: a fresh run, an element selected

@@ -10,6 +10,7 @@ let selected = null;  // the element shown in the editor
 let problems = [];    // diagnostics of the last refused edit
 let frames = 0;       // frames received (the e2e test measures the rate)
 let draws = 0;        // scope redraws
+let drawnXY = null;   // the X–Y pair [x, y] of the last redraw, or null (the e2e test reads it)
 let fps = 0;          // frames received in the last second
 let lastStatus = null;
 let fpsBase = 0;
@@ -549,6 +550,7 @@ function draw() {
   const pu = problemUnits();
   const ref = patch.reference;
   const xy = $("xy").checked && patch.xy.length > 0;
+  drawnXY = xy ? patch.xy[0] : null;
   // each trace in screen units: ±1 is full scale on a scaled patch
   const tr = patch.traces;
   let norm, lo = -1, hi = 1;
