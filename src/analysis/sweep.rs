@@ -293,6 +293,16 @@ pub struct Probe {
     pub kick: Option<Kick>,
 }
 
+impl Probe {
+    /// The state indices of [`Probe::hold`] in `prog`.
+    ///
+    /// # Errors
+    /// An id that is not an integrator of `prog`.
+    pub fn hold_indices(&self, prog: &Program) -> Result<Vec<usize>, AnalysisError> {
+        self.hold.iter().map(|id| state_index(prog, id)).collect()
+    }
+}
+
 /// A displacement of one state at one time: the transient it starts, less
 /// the undisturbed run, is what [`growth`] measures.
 #[derive(Debug, Clone, PartialEq)]
@@ -500,12 +510,7 @@ pub fn growth(built: &Built, probe: &Probe) -> Result<f64, AnalysisError> {
         Err(e) => return Err(e),
     };
     let x0 = if probe.steady {
-        let hold = probe
-            .hold
-            .iter()
-            .map(|id| state_index(&prog, id))
-            .collect::<Result<Vec<_>, _>>()?;
-        steady_state(&prog, &op, &hold)?.x
+        steady_state(&prog, &op, &probe.hold_indices(&prog)?)?.x
     } else {
         op.x
     };
@@ -628,13 +633,7 @@ fn measure(
             .map_or(plan.settings.duration, |t| t * prog.time_scale);
         let mut op = state_at(&prog, &plan, t)?;
         if spec.probe.steady {
-            let hold = spec
-                .probe
-                .hold
-                .iter()
-                .map(|id| state_index(&prog, id))
-                .collect::<Result<Vec<_>, _>>()?;
-            op = steady_state(&prog, &op, &hold)?;
+            op = steady_state(&prog, &op, &spec.probe.hold_indices(&prog)?)?;
         }
         Some(stability(&prog, &op)?)
     } else {
