@@ -99,22 +99,37 @@ pub fn z_difference(record: &Record, run: &DirectRun) -> Result<(f64, f64), Repr
         .trace("z")
         .ok_or_else(|| ReproduceError::Record("no trace labelled `z`".into()))?;
     let times: Vec<f64> = record.problem_times().collect();
-    if times.len() != run.t.len() {
+    let values: Vec<f64> = z.problem_values().collect();
+    worst_difference(
+        (&times, &values, "the record"),
+        (&run.t, &run.z, "the direct run"),
+    )
+}
+
+/// Largest `|a − b|` of two series sampled at the same times (within
+/// 10⁻⁹ s), and the time of it; each series is `(times, values, name)`, the
+/// names for the errors.
+fn worst_difference(
+    a: (&[f64], &[f64], &str),
+    b: (&[f64], &[f64], &str),
+) -> Result<(f64, f64), ReproduceError> {
+    let ((ta, va, na), (tb, vb, nb)) = (a, b);
+    if ta.len() != tb.len() || va.len() != ta.len() || vb.len() != tb.len() {
         return Err(ReproduceError::Record(format!(
-            "{} samples in the record, {} in the direct run",
-            times.len(),
-            run.t.len()
+            "{} samples in {na}, {} in {nb}: not on the same grid",
+            ta.len(),
+            tb.len()
         )));
     }
     let mut worst = (0.0f64, 0.0f64);
-    for ((k, zr), t) in z.problem_values().enumerate().zip(&times) {
-        if (t - run.t[k]).abs() > 1e-9 {
+    for (k, t) in ta.iter().enumerate() {
+        if (t - tb[k]).abs() > 1e-9 {
             return Err(ReproduceError::Record(format!(
-                "sample {k} is at {t} s in the record, {} s in the direct run",
-                run.t[k]
+                "sample {k} is at {t} s in {na}, {} s in {nb}",
+                tb[k]
             )));
         }
-        let d = (zr - run.z[k]).abs();
+        let d = (va[k] - vb[k]).abs();
         if d > worst.0 || d.is_nan() {
             worst = (d, *t);
         }
@@ -163,37 +178,12 @@ pub fn record_difference(
     label: &str,
 ) -> Result<(f64, f64), ReproduceError> {
     let missing = || ReproduceError::Record(format!("no trace labelled `{label}`"));
-    let (ta, tb) = (
-        a.trace(label).ok_or_else(missing)?,
-        b.trace(label).ok_or_else(missing)?,
-    );
-    let (sa, sb): (Vec<f64>, Vec<f64>) = (a.problem_times().collect(), b.problem_times().collect());
-    if sa.len() != sb.len() || ta.values.len() != sa.len() || tb.values.len() != sb.len() {
-        return Err(ReproduceError::Record(format!(
-            "{} and {} samples: the records are not on the same grid",
-            sa.len(),
-            sb.len()
-        )));
-    }
-    let mut worst = (0.0f64, 0.0f64);
-    for (k, ((va, vb), t)) in ta
-        .problem_values()
-        .zip(tb.problem_values())
-        .zip(&sa)
-        .enumerate()
-    {
-        if (t - sb[k]).abs() > 1e-9 {
-            return Err(ReproduceError::Record(format!(
-                "sample {k} is at {t} s in one record, {} s in the other",
-                sb[k]
-            )));
-        }
-        let d = (va - vb).abs();
-        if d > worst.0 || d.is_nan() {
-            worst = (d, *t);
-        }
-    }
-    Ok(worst)
+    let series = |r: &Record| -> Result<(Vec<f64>, Vec<f64>), ReproduceError> {
+        let tr = r.trace(label).ok_or_else(missing)?;
+        Ok((r.problem_times().collect(), tr.problem_values().collect()))
+    };
+    let ((ta, va), (tb, vb)) = (series(a)?, series(b)?);
+    worst_difference((&ta, &va, "one record"), (&tb, &vb, "the other"))
 }
 
 /// The traces of `copying.csv`, in its column order after `t`.
