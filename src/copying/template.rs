@@ -246,14 +246,7 @@ pub fn figure_23b() -> StylusInput {
 /// # Errors
 /// As [`tempcon`], for the first `v` that fails.
 pub fn figure_38(vs: &[f64], gamma_deg: f64) -> Result<Vec<(f64, StylusInput)>, TemplateError> {
-    vs.iter()
-        .map(|&v| {
-            Ok((
-                v,
-                tempcon(&thesis_template(), v, gamma_deg, PiChoice::Program)?,
-            ))
-        })
-        .collect()
+    family_over_v(&thesis_template(), vs, gamma_deg, PiChoice::Program)
 }
 
 /// Figure 39: the stylus motion for several angles `γ` (degrees) at feed
@@ -262,10 +255,7 @@ pub fn figure_38(vs: &[f64], gamma_deg: f64) -> Result<Vec<(f64, StylusInput)>, 
 /// # Errors
 /// As [`tempcon`], for the first `γ` that fails.
 pub fn figure_39(gammas: &[f64], v: f64) -> Result<Vec<(f64, StylusInput)>, TemplateError> {
-    gammas
-        .iter()
-        .map(|&g| Ok((g, tempcon(&thesis_template(), v, g, PiChoice::Program)?)))
-        .collect()
+    family_over_gamma(&thesis_template(), gammas, v, PiChoice::Program)
 }
 
 /// The stylus motion of any template for several feeds `v` (in/s) at angle
