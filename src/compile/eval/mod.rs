@@ -160,6 +160,7 @@ impl Program {
         self.eval_with(x, operate, ws, dx, false)
     }
 
+    #[inline(always)]
     fn eval_with(
         &self,
         x: &[f64],
@@ -169,24 +170,38 @@ impl Program {
         guards: bool,
     ) -> bool {
         ws.fault = None;
+        // native code: all of it in one call, unless a comparator slides
+        match self.tape.native.eval(self, x, operate, ws, dx, guards) {
+            native::Entry::Done => {}
+            native::Entry::Slides(c) => self.eval_sliding(c, x, operate, ws, dx, guards),
+            native::Entry::Tape => self.eval_tape(x, operate, ws, dx, guards),
+        }
+        ws.fault.is_none()
+    }
+
+    /// [`Program::eval_with`] on the tape (out of line: the native
+    /// entry's call stays small).
+    #[inline(never)]
+    fn eval_tape(
+        &self,
+        x: &[f64],
+        operate: bool,
+        ws: &mut Workspace,
+        dx: &mut [f64],
+        guards: bool,
+    ) {
         match self.sliding(ws) {
             None => {
                 // the common case: the signals computed in place
                 let (sig, mut pass) = ws.split();
                 self.pass_with(x, operate, &mut pass, sig, dx);
-                if guards
-                    && !self
-                        .tape
-                        .native
-                        .guards(self, &ws.sig, &ws.modes, ws.sdot, &mut ws.guards)
-                {
+                if guards {
                     self.tape
                         .guards(self, &ws.sig, &ws.modes, ws.sdot, &mut ws.guards);
                 }
             }
             Some(c) => self.eval_sliding(c, x, operate, ws, dx, guards),
         }
-        ws.fault.is_none()
     }
 
     /// Filippov: evaluate both sides of the sliding comparator `c`, weight

@@ -1,5 +1,5 @@
-//! The code generator: one Cranelift function for the tape's pass, one for
-//! its guards (see the module documentation of `native`).
+//! The code generator: one Cranelift function for an evaluation (see the
+//! module documentation of `native`).
 
 use super::helpers;
 use crate::compile::eval::switch::SwitchMode;
@@ -15,27 +15,49 @@ use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{default_libcall_names, DataDescription, Linkage, Module};
 use std::collections::HashMap;
 
-/// The pass: `(x, sig, dx, modes, alpha, fault, operate)`.
-pub(super) type PassFn = unsafe extern "C" fn(
+/// The evaluation: `(x, sig, dx, modes, guards, frame, alpha)`, returning 0 when it has evaluated, or `1 + c` (nothing done)
+/// when it was asked to look for a slide (`SLIDES`) and comparator `c`
+/// slides. `guards` null: no guards.
+pub(super) type EvalFn = unsafe extern "C" fn(
     *const f64,
     *mut f64,
     *mut f64,
     *const SwitchMode,
+    *mut f64,
+    *const Frame,
     f64,
-    *mut Option<EvalFault>,
-    u32,
-);
+) -> u32;
 
-/// The guards: `(prog, sig, n_sig, modes, sdot.0, sdot.1, guards)`.
-pub(super) type GuardFn =
-    unsafe extern "C" fn(*const Program, *const f64, usize, *const SwitchMode, f64, f64, *mut f64);
+/// What an evaluation reads besides its buffers and the weight: the flags,
+/// and what the out-of-line paths need (the fault record, the program for
+/// `Program::guard`, a slide's rates): read
+/// where needed, never held in a register through the evaluation.
+#[repr(C)]
+pub(super) struct Frame {
+    pub(super) fault: *mut Option<EvalFault>,
+    pub(super) prog: *const Program,
+    /// `Workspace::sdot`.
+    pub(super) sdot: [f64; 2],
+    /// `OPERATE` and `SLIDES`.
+    pub(super) flags: u32,
+}
+
+/// `Frame::flags`: the integrators integrate (their inputs into `dx`, not 0).
+pub(super) const OPERATE: u32 = 1;
+/// `Frame::flags`: return `1 + c` before anything else if comparator `c`
+/// slides (the first of `Tape::comparators` that does, as `Tape::sliding`).
+pub(super) const SLIDES: u32 = 2;
+
+const FRAME_FAULT: i32 = std::mem::offset_of!(Frame, fault) as i32;
+const FRAME_PROG: i32 = std::mem::offset_of!(Frame, prog) as i32;
+const FRAME_FLAGS: i32 = std::mem::offset_of!(Frame, flags) as i32;
+const FRAME_SDOT: i32 = std::mem::offset_of!(Frame, sdot) as i32;
 
 /// A tape's native code and the JIT memory it lives in.
 pub(in crate::compile::eval) struct Jit {
-    /// `Some` until dropped: the memory of `pass` and `guards`.
+    /// `Some` until dropped: the memory of `eval`.
     module: Option<JITModule>,
-    pub(super) pass: PassFn,
-    pub(super) guards: GuardFn,
+    pub(super) eval: EvalFn,
     pub(super) n_slots: usize,
     pub(super) n_switches: usize,
     pub(super) n_states: usize,
@@ -53,7 +75,7 @@ unsafe impl Sync for Jit {}
 impl Drop for Jit {
     fn drop(&mut self) {
         if let Some(m) = self.module.take() {
-            // SAFETY: `pass` and `guards` are called only through `&self`,
+            // SAFETY: `eval` is called only through `&self`,
             // and no reference to `self` outlives this drop: nothing can
             // call into the memory freed here, or be running in it.
             unsafe { m.free_memory() };
@@ -63,7 +85,7 @@ impl Drop for Jit {
 
 /// The byte of `m`'s discriminant (`SwitchMode` is `repr(u8)`: a tag byte,
 /// then a segment's number).
-pub(super) fn tag(m: SwitchMode) -> u8 {
+pub(super) const fn tag(m: SwitchMode) -> u8 {
     // SAFETY: a `repr(u8)` enum starts with its `u8` discriminant (the
     // primitive representation of an enum with fields, RFC 2195).
     unsafe { *(&m as *const SwitchMode).cast::<u8>() }
@@ -112,14 +134,15 @@ pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
     let mut fbc = FunctionBuilderContext::new();
     let dump = std::env::var_os("ANACOMP_JIT_DUMP").is_some();
 
-    // the pass
+    // the evaluation: one function
     let mut s = Signature::new(cc);
-    for t in [ptr, ptr, ptr, ptr, types::F64, ptr, types::I32] {
+    for t in [ptr, ptr, ptr, ptr, ptr, ptr, types::F64] {
         s.params.push(AbiParam::new(t));
     }
+    s.returns.push(AbiParam::new(types::I32));
     ctx.func.signature = s.clone();
-    let pass_id = module
-        .declare_function("pass", Linkage::Local, &s)
+    let eval_id = module
+        .declare_function("eval", Linkage::Local, &s)
         .map_err(err)?;
     {
         let refs = Helpers::declare(&mut module, &mut ctx.func, cc, ptr)?;
@@ -130,7 +153,7 @@ pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
     if dump {
         ctx.set_disasm(true);
     }
-    module.define_function(pass_id, &mut ctx).map_err(err)?;
+    module.define_function(eval_id, &mut ctx).map_err(err)?;
     if dump {
         eprintln!(
             "{}",
@@ -141,38 +164,17 @@ pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
     }
     module.clear_context(&mut ctx);
 
-    // the guards
-    let mut s = Signature::new(cc);
-    for t in [ptr, ptr, ptr, ptr, types::F64, types::F64, ptr] {
-        s.params.push(AbiParam::new(t));
-    }
-    ctx.func.signature = s.clone();
-    let guards_id = module
-        .declare_function("guards", Linkage::Local, &s)
-        .map_err(err)?;
-    {
-        let refs = Helpers::declare(&mut module, &mut ctx.func, cc, ptr)?;
-        let gv = module.declare_data_in_func(data, &mut ctx.func);
-        let b = FunctionBuilder::new(&mut ctx.func, &mut fbc);
-        emit_guards(b, tape, &refs, ptr, gv, &mut table);
-    }
-    module.define_function(guards_id, &mut ctx).map_err(err)?;
-    module.clear_context(&mut ctx);
-
     let mut desc = DataDescription::new();
     desc.set_align(16);
     desc.define(table.bytes().into_boxed_slice());
     module.define_data(data, &desc).map_err(err)?;
     module.finalize_definitions().map_err(err)?;
-    let pass = module.get_finalized_function(pass_id);
-    let guards = module.get_finalized_function(guards_id);
+    let eval = module.get_finalized_function(eval_id);
     Ok(Jit {
         module: Some(module),
-        // SAFETY: `pass` was defined with `PassFn`'s signature in the host's
+        // SAFETY: `eval` was defined with `EvalFn`'s signature in the host's
         // default calling convention, which is `extern "C"`.
-        pass: unsafe { std::mem::transmute::<*const u8, PassFn>(pass) },
-        // SAFETY: as for `pass`, with `GuardFn`'s signature.
-        guards: unsafe { std::mem::transmute::<*const u8, GuardFn>(guards) },
+        eval: unsafe { std::mem::transmute::<*const u8, EvalFn>(eval) },
         n_slots: tape.n_slots,
         n_switches: tape.n_switches,
         n_states: tape.states.len(),
@@ -288,7 +290,6 @@ fn mem() -> MemFlags {
 
 /// The tags the code compares modes with.
 struct Tags {
-    lo: i64,
     hi: i64,
     below: i64,
     above: i64,
@@ -299,7 +300,6 @@ impl Tags {
     fn new() -> Tags {
         let t = |m| i64::from(tag(m));
         Tags {
-            lo: t(SwitchMode::Lo),
             hi: t(SwitchMode::Hi),
             below: t(SwitchMode::Below),
             above: t(SwitchMode::Above),
@@ -308,15 +308,63 @@ impl Tags {
     }
 }
 
+const _: () = assert!(tag(SwitchMode::Lo) == 0 && tag(SwitchMode::Hi) == 1);
+
 /// Switch `i`'s mode's tag, as an `i32`.
 fn load_tag(b: &mut FunctionBuilder, modes: Value, i: u32) -> Value {
     b.ins().uload8(types::I32, mem(), modes, mode_off(i))
 }
 
-/// `SwitchMode::raw` of switch `i`'s mode, as an `i32`, from its tag.
-fn load_raw(b: &mut FunctionBuilder, modes: Value, i: u32) -> Value {
+/// The modes a switch's kind has, whose `SwitchMode::raw` the code reads
+/// in line (any other, out of line).
+#[derive(Clone, Copy)]
+enum Kind {
+    /// A function generator's `Segment(k)`: `k`.
+    Segments,
+    /// A limiter's or dead zone's `Below`, `Between`, `Above`: 0, 1, 2.
+    Bands,
+}
+
+/// `SwitchMode::raw` of switch `i`'s mode, as an `i32`: in line for a mode
+/// of its `kind`, out of line for any other (a mode of another kind's).
+fn load_raw(b: &mut FunctionBuilder, modes: Value, i: u32, kind: Kind) -> Value {
     let tag = load_tag(b, modes, i);
     let k = b.ins().uload8(types::I32, mem(), modes, mode_off(i) + 1);
+    let (ok, raw) = match kind {
+        Kind::Segments => {
+            let seg = i64::from(self::tag(SwitchMode::Segment(0)));
+            (b.ins().icmp_imm(IntCC::Equal, tag, seg), k)
+        }
+        Kind::Bands => {
+            // the three tags are consecutive (asserted below), `raw` their
+            // distance from `Below`'s
+            let below = i64::from(self::tag(SwitchMode::Below));
+            let r = b.ins().iadd_imm(tag, -below);
+            (b.ins().icmp_imm(IntCC::UnsignedLessThanOrEqual, r, 2), r)
+        }
+    };
+    let cold = b.create_block();
+    let join = b.create_block();
+    b.append_block_param(join, types::I32);
+    b.ins().brif(ok, join, &[raw.into()], cold, &[]);
+    b.switch_to_block(cold);
+    b.set_cold_block(cold);
+    let raw = raw_of(b, tag, k);
+    b.ins().jump(join, &[raw.into()]);
+    b.switch_to_block(join);
+    b.block_params(join)[0]
+}
+
+const _: () = assert!(
+    tag(SwitchMode::Between) == tag(SwitchMode::Below) + 1
+        && tag(SwitchMode::Above) == tag(SwitchMode::Below) + 2
+        && SwitchMode::Below.raw() == 0
+        && SwitchMode::Between.raw() == 1
+        && SwitchMode::Above.raw() == 2
+);
+
+/// `SwitchMode::raw` of any mode, from its tag and its segment's byte.
+fn raw_of(b: &mut FunctionBuilder, tag: Value, k: Value) -> Value {
     let mut raw = b.ins().iconst(types::I32, 0);
     for (m, r) in [
         (SwitchMode::Hi, 1),
@@ -511,8 +559,13 @@ struct PassGen<'a, 'b, 't> {
     sig: Value,
     dx: Value,
     modes: Value,
+    /// Where the guards go; null for none.
+    guards: Value,
+    frame: Value,
     alpha: Value,
-    fault: Value,
+    /// `Frame::flags`.
+    flags: Value,
+    /// Nonzero when operating.
     operate: Value,
 }
 
@@ -531,6 +584,8 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
         b.seal_block(entry);
         let p = b.block_params(entry).to_vec();
         let k = b.ins().symbol_value(ptr, gv);
+        let flags = b.ins().load(types::I32, mem(), p[5], FRAME_FLAGS);
+        let operate = b.ins().band_imm(flags, i64::from(OPERATE));
         PassGen {
             b,
             tape,
@@ -546,9 +601,11 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             sig: p[1],
             dx: p[2],
             modes: p[3],
-            alpha: p[4],
-            fault: p[5],
-            operate: p[6],
+            guards: p[4],
+            frame: p[5],
+            alpha: p[6],
+            flags,
+            operate,
         }
     }
 
@@ -655,7 +712,8 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             .b
             .ins()
             .iconst(types::I32, i64::from(helpers::domain_code(c.domain)));
-        self.b.ins().call(self.h.fault, &[self.fault, slot, v, d]);
+        let fault = self.fault();
+        self.b.ins().call(self.h.fault, &[fault, slot, v, d]);
         self.b.ins().jump(cont, &[]);
         self.b.switch_to_block(cont);
         self.b.seal_block(cont);
@@ -671,16 +729,29 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
         self.b.ins().select(pos, v, zero)
     }
 
+    /// Whether `tag` is `Lo`'s or `Hi`'s (0 or 1, asserted below).
+    fn lo_or_hi(&mut self, tag: Value) -> Value {
+        self.b
+            .ins()
+            .icmp_imm(IntCC::UnsignedLessThanOrEqual, tag, 1)
+    }
+
     /// Whether `tag` is `t`.
     fn is(&mut self, tag: Value, t: i64) -> Value {
         self.b.ins().icmp_imm(IntCC::Equal, tag, t)
+    }
+
+    /// The fault record's address, read from the frame (for a call).
+    fn fault(&mut self) -> Value {
+        self.b.ins().load(self.ptr, mem(), self.frame, FRAME_FAULT)
     }
 
     /// A call of a fixed function's helper: `r·f(v/r)`.
     fn call_function(&mut self, f: FuncRef, r: f64, out: Slot, v: Value) -> Value {
         let r = self.f(r);
         let out = self.b.ins().iconst(types::I32, i64::from(out));
-        let call = self.b.ins().call(f, &[r, out, v, self.fault]);
+        let fault = self.fault();
+        let call = self.b.ins().call(f, &[r, out, v, fault]);
         let y = self.b.inst_results(call)[0];
         self.forget();
         y
@@ -688,6 +759,12 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
 
     fn emit(mut self) {
         let tape = self.tape;
+        self.slides();
+        // the references, then the states into their slots
+        let r = self.f(tape.reference);
+        self.set(0, r);
+        let r = self.f(-tape.reference);
+        self.set(1, r);
         for (i, &slot) in tape.states.iter().enumerate() {
             let o = i32::try_from(i * 8).expect("states fit 2 GiB");
             let v = self.b.ins().load(types::F64, mem(), self.x, o);
@@ -709,9 +786,54 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             }
         }
         self.now += 1;
-        self.derivs();
+        let tail = self.b.create_block();
+        self.derivs(tail);
+        self.b.switch_to_block(tail);
+        // the two paths of the inputs meet here: nothing either computed
+        // is held (read again)
+        self.forget();
+        if !tape.guards.is_empty() {
+            let guards = self.b.create_block();
+            let done = self.b.create_block();
+            self.b.ins().brif(self.guards, guards, &[], done, &[]);
+            self.b.switch_to_block(guards);
+            self.all_guards();
+            self.b.ins().jump(done, &[]);
+            self.b.switch_to_block(done);
+        }
+        let zero = self.b.ins().iconst(types::I32, 0);
+        self.b.ins().return_(&[zero]);
         self.b.seal_all_blocks();
         self.b.finalize();
+    }
+
+    /// With `SLIDES`: `1 + c` returned, nothing done, if comparator `c`
+    /// slides (the first in `Tape::comparators` that does).
+    fn slides(&mut self) {
+        let tape = self.tape;
+        if tape.comparators.is_empty() {
+            return;
+        }
+        let look = self.b.create_block();
+        let body = self.b.create_block();
+        let asked = self.b.ins().band_imm(self.flags, i64::from(SLIDES));
+        self.b.ins().brif(asked, look, &[], body, &[]);
+        self.b.switch_to_block(look);
+        let sliding = i64::from(tag(SwitchMode::Sliding));
+        for &c in &tape.comparators {
+            let t = load_tag(&mut self.b, self.modes, c);
+            let is = self.is(t, sliding);
+            let found = self.b.create_block();
+            let next = self.b.create_block();
+            self.b.ins().brif(is, found, &[], next, &[]);
+            self.b.switch_to_block(found);
+            self.b.set_cold_block(found);
+            let r = self.b.ins().iconst(types::I32, i64::from(c) + 1);
+            self.b.ins().return_(&[r]);
+            self.b.switch_to_block(next);
+        }
+        self.b.ins().jump(body, &[]);
+        self.b.switch_to_block(body);
     }
 
     fn ins(&mut self, ins: &Ins) {
@@ -818,15 +940,24 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             } => {
                 let tag = load_tag(&mut self.b, self.modes, switch);
                 let (h, l) = (self.get(hi), self.get(lo));
+                let is_hi = self.is(tag, self.tags.hi);
+                let side = self.b.ins().select(is_hi, h, l);
+                // any other mode: the weighted sides, out of line
+                let either = self.lo_or_hi(tag);
+                let cold = self.b.create_block();
+                let join = self.b.create_block();
+                self.b.append_block_param(join, types::F64);
+                self.b.ins().brif(either, join, &[side.into()], cold, &[]);
+                self.b.switch_to_block(cold);
+                self.b.set_cold_block(cold);
                 let ah = self.b.ins().fmul(self.alpha, h);
                 let one = self.f(1.0);
                 let beta = self.b.ins().fsub(one, self.alpha);
                 let bl = self.b.ins().fmul(beta, l);
                 let mix = self.b.ins().fadd(ah, bl);
-                let is_lo = self.is(tag, self.tags.lo);
-                let v = self.b.ins().select(is_lo, l, mix);
-                let is_hi = self.is(tag, self.tags.hi);
-                (out, self.b.ins().select(is_hi, h, v))
+                self.b.ins().jump(join, &[mix.into()]);
+                self.b.switch_to_block(join);
+                (out, self.b.block_params(join)[0])
             }
             Ins::SignedRoot {
                 out,
@@ -863,7 +994,7 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             } => {
                 // segment min(raw, len − 2) of points[start..end], the
                 // table's first entries
-                let raw = load_raw(&mut self.b, self.modes, switch);
+                let raw = load_raw(&mut self.b, self.modes, switch, Kind::Segments);
                 let last = self.b.ins().iconst(types::I32, i64::from(end - start - 2));
                 let k = self.b.ins().umin(raw, last);
                 let k = self.b.ins().uextend(self.ptr, k);
@@ -910,12 +1041,13 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
 
     /// The integrators' inputs into `dx`: the tape's common case (`Ones`,
     /// when operating) or its loop over `Deriv`.
-    fn derivs(&mut self) {
+    /// The inputs into `dx`, then on to `tail`.
+    fn derivs(&mut self, tail: Block) {
         let tape = self.tape;
         let Some(ones) = &tape.deriv_ones else {
             let operate = self.operate;
             self.deriv_loop(Some(operate));
-            self.b.ins().return_(&[]);
+            self.b.ins().jump(tail, &[]);
             return;
         };
         let fast = self.b.create_block();
@@ -934,11 +1066,11 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             let d = self.b.ins().fsub(zero, gv);
             self.store_dx(i, d);
         }
-        self.b.ins().return_(&[]);
+        self.b.ins().jump(tail, &[]);
         self.vals = held;
         self.b.switch_to_block(slow);
         self.deriv_loop(None);
-        self.b.ins().return_(&[]);
+        self.b.ins().jump(tail, &[]);
     }
 
     fn store_dx(&mut self, i: usize, v: Value) {
@@ -971,139 +1103,142 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
     }
 }
 
-/// The guards' function: `Tape::guards`, one switch after another.
-fn emit_guards(
-    mut b: FunctionBuilder,
-    tape: &Tape,
-    h: &Helpers,
-    ptr: Type,
-    gv: GlobalValue,
-    table: &mut Table,
-) {
-    let entry = b.create_block();
-    b.append_block_params_for_function_params(entry);
-    b.switch_to_block(entry);
-    b.seal_block(entry);
-    let p = b.block_params(entry).to_vec();
-    let (prog, sig, n_sig, modes, s0, s1, out) = (p[0], p[1], p[2], p[3], p[4], p[5], p[6]);
-    let k = b.ins().symbol_value(ptr, gv);
-    let tags = Tags::new();
-    let load = |b: &mut FunctionBuilder, s: Slot| b.ins().load(types::F64, mem(), sig, off(s));
-    let mut konst_of = |b: &mut FunctionBuilder, v: f64| {
-        let o = table.offset(v);
-        b.ins().load(types::F64, konst(), k, o)
-    };
-    for (i, guard) in tape.guards.iter().enumerate() {
-        let sw = u32::try_from(i).expect("switches are u32");
-        let v = match *guard {
+impl PassGen<'_, '_, '_> {
+    /// Every switch's guard into `guards`: `Tape::guards`, one switch after
+    /// another.
+    fn all_guards(&mut self) {
+        let tape = self.tape;
+        for (i, guard) in tape.guards.iter().enumerate() {
+            self.now += 1;
+            let sw = u32::try_from(i).expect("switches are u32");
+            let v = self.guard(sw, *guard);
+            let o = i32::try_from(i * 8).expect("switches fit 2 GiB");
+            self.b.ins().store(mem(), v, self.guards, o);
+        }
+    }
+
+    /// The slide's rates, read from the frame (out of line).
+    fn sdot(&mut self) -> (Value, Value) {
+        let f = self.frame;
+        let s0 = self.b.ins().load(types::F64, mem(), f, FRAME_SDOT);
+        let s1 = self.b.ins().load(types::F64, mem(), f, FRAME_SDOT + 8);
+        (s0, s1)
+    }
+
+    /// Switch `sw`'s guard.
+    fn guard(&mut self, sw: u32, guard: Guard) -> Value {
+        let tape = self.tape;
+        match guard {
             Guard::Comparator1 { a, g } => {
-                let tag = load_tag(&mut b, modes, sw);
-                let x = load(&mut b, a);
-                let g = konst_of(&mut b, g);
-                let gx = b.ins().fmul(g, x);
-                let hy = b.ins().f64const(tape.hysteresis);
-                let hi = b.ins().fadd(gx, hy);
-                let lo = b.ins().fsub(hy, gx);
-                let is_hi = b.ins().icmp_imm(IntCC::Equal, tag, tags.hi);
-                let is_lo = b.ins().icmp_imm(IntCC::Equal, tag, tags.lo);
-                let side = b.ins().select(is_hi, hi, lo);
+                let tag = load_tag(&mut self.b, self.modes, sw);
+                let x = self.get(a);
+                let g = self.f(g);
+                let gx = self.b.ins().fmul(g, x);
+                let hy = self.b.ins().f64const(tape.hysteresis);
+                let hi = self.b.ins().fadd(gx, hy);
+                let lo = self.b.ins().fsub(hy, gx);
+                let is_hi = self.is(tag, self.tags.hi);
+                let side = self.b.ins().select(is_hi, hi, lo);
                 // any other mode: the slide's attraction, out of line
-                let either = b.ins().bor(is_hi, is_lo);
-                let cold = b.create_block();
-                let join: Block = b.create_block();
-                b.append_block_param(join, types::F64);
-                b.ins().brif(either, join, &[side.into()], cold, &[]);
-                b.switch_to_block(cold);
-                b.set_cold_block(cold);
-                b.seal_block(cold);
-                let ns0 = b.ins().fneg(s0);
-                let call = b.ins().call(h.min, &[ns0, s1]);
-                let m = b.inst_results(call)[0];
-                b.ins().jump(join, &[m.into()]);
-                b.switch_to_block(join);
-                b.seal_block(join);
-                b.block_params(join)[0]
+                let either = self.lo_or_hi(tag);
+                let cold = self.b.create_block();
+                let join = self.b.create_block();
+                self.b.append_block_param(join, types::F64);
+                self.b.ins().brif(either, join, &[side.into()], cold, &[]);
+                self.b.switch_to_block(cold);
+                self.b.set_cold_block(cold);
+                let (s0, s1) = self.sdot();
+                let ns0 = self.b.ins().fneg(s0);
+                let call = self.b.ins().call(self.h.min, &[ns0, s1]);
+                let m = self.b.inst_results(call)[0];
+                self.b.ins().jump(join, &[m.into()]);
+                self.b.switch_to_block(join);
+                self.forget();
+                self.b.block_params(join)[0]
             }
             Guard::Sign { input } => {
-                let tag = load_tag(&mut b, modes, sw);
-                let v = load(&mut b, input);
-                let nv = b.ins().fneg(v);
-                let nn = b.ins().icmp_imm(IntCC::Equal, tag, tags.non_negative);
-                b.ins().select(nn, v, nv)
+                let tag = load_tag(&mut self.b, self.modes, sw);
+                let v = self.get(input);
+                let nv = self.neg(v);
+                let nn = self.is(tag, self.tags.non_negative);
+                self.b.ins().select(nn, v, nv)
             }
             Guard::Dfg { input, start, end } => {
                 // `dfg_edges` for a segment inside the table; any other
                 // (a mode no segment has) by the helper, as the tape does
-                let raw = load_raw(&mut b, modes, sw);
-                let v = load(&mut b, input);
+                let raw = load_raw(&mut self.b, self.modes, sw, Kind::Segments);
+                let v = self.get(input);
                 let n = end - start;
                 let inside =
-                    b.ins()
+                    self.b
+                        .ins()
                         .icmp_imm(IntCC::UnsignedLessThanOrEqual, raw, i64::from(n - 2));
-                let fast = b.create_block();
-                let cold = b.create_block();
-                let join: Block = b.create_block();
-                b.append_block_param(join, types::F64);
-                b.ins().brif(inside, fast, &[], cold, &[]);
-                b.switch_to_block(cold);
-                b.set_cold_block(cold);
-                b.seal_block(cold);
-                let base = b.ins().iadd_imm(k, i64::from(start) * 16);
-                let len = b.ins().iconst(ptr, i64::from(n));
-                let call = b.ins().call(h.dfg_guard, &[base, len, raw, v]);
-                let g = b.inst_results(call)[0];
-                b.ins().jump(join, &[g.into()]);
-                b.switch_to_block(fast);
-                b.seal_block(fast);
-                let kk = b.ins().uextend(ptr, raw);
-                let kk = b.ins().imul_imm(kk, 16);
-                let at = b.ins().iadd(k, kk);
+                let fast = self.b.create_block();
+                let cold = self.b.create_block();
+                let join = self.b.create_block();
+                self.b.append_block_param(join, types::F64);
+                self.b.ins().brif(inside, fast, &[], cold, &[]);
+                self.b.switch_to_block(cold);
+                self.b.set_cold_block(cold);
+                let base = self.b.ins().iadd_imm(self.k, i64::from(start) * 16);
+                let len = self.b.ins().iconst(self.ptr, i64::from(n));
+                let call = self.b.ins().call(self.h.dfg_guard, &[base, len, raw, v]);
+                let g = self.b.inst_results(call)[0];
+                self.b.ins().jump(join, &[g.into()]);
+                self.b.switch_to_block(fast);
+                let kk = self.b.ins().uextend(self.ptr, raw);
+                let kk = self.b.ins().imul_imm(kk, 16);
+                let at = self.b.ins().iadd(self.k, kk);
                 let o = i32::try_from(start as usize * 16).expect("points fit 2 GiB");
-                let x0 = b.ins().load(types::F64, konst(), at, o);
-                let x1 = b.ins().load(types::F64, konst(), at, o + 16);
-                let inf = konst_of(&mut b, f64::INFINITY);
-                let lower = b.ins().fsub(v, x0);
-                let has_lower = b.ins().icmp_imm(IntCC::NotEqual, raw, 0);
-                let lower = b.ins().select(has_lower, lower, inf);
-                let upper = b.ins().fsub(x1, v);
+                let x0 = self.b.ins().load(types::F64, konst(), at, o);
+                let x1 = self.b.ins().load(types::F64, konst(), at, o + 16);
+                let inf = self.f(f64::INFINITY);
+                let lower = self.b.ins().fsub(v, x0);
+                let has_lower = self.b.ins().icmp_imm(IntCC::NotEqual, raw, 0);
+                let lower = self.b.ins().select(has_lower, lower, inf);
+                let upper = self.b.ins().fsub(x1, v);
                 // k + 2 < n
-                let has_upper = b
-                    .ins()
-                    .icmp_imm(IntCC::UnsignedLessThan, raw, i64::from(n) - 2);
-                let upper = b.ins().select(has_upper, upper, inf);
-                let m = min_exact(&mut b, h, lower, upper);
-                b.ins().jump(join, &[m.into()]);
-                b.switch_to_block(join);
-                b.seal_block(join);
-                b.block_params(join)[0]
+                let has_upper =
+                    self.b
+                        .ins()
+                        .icmp_imm(IntCC::UnsignedLessThan, raw, i64::from(n) - 2);
+                let upper = self.b.ins().select(has_upper, upper, inf);
+                let m = min_exact(&mut self.b, &self.h, lower, upper);
+                self.b.ins().jump(join, &[m.into()]);
+                self.b.switch_to_block(join);
+                self.forget();
+                self.b.block_params(join)[0]
             }
             Guard::Band { input, lo, hi } => {
-                let raw = load_raw(&mut b, modes, sw);
-                let v = load(&mut b, input);
-                let (lo, hi) = (konst_of(&mut b, lo), konst_of(&mut b, hi));
-                let below = b.ins().fsub(lo, v);
-                let above = b.ins().fsub(v, hi);
-                let vl = b.ins().fsub(v, lo);
-                let hv = b.ins().fsub(hi, v);
-                let between = min_exact(&mut b, h, vl, hv);
-                let is0 = b.ins().icmp_imm(IntCC::Equal, raw, 0);
-                let is1 = b.ins().icmp_imm(IntCC::Equal, raw, 1);
-                let y = b.ins().select(is1, between, above);
-                b.ins().select(is0, below, y)
+                let raw = load_raw(&mut self.b, self.modes, sw, Kind::Bands);
+                let v = self.get(input);
+                let (lo, hi) = (self.f(lo), self.f(hi));
+                let below = self.b.ins().fsub(lo, v);
+                let above = self.b.ins().fsub(v, hi);
+                let vl = self.b.ins().fsub(v, lo);
+                let hv = self.b.ins().fsub(hi, v);
+                let between = min_exact(&mut self.b, &self.h, vl, hv);
+                self.forget();
+                let is0 = self.b.ins().icmp_imm(IntCC::Equal, raw, 0);
+                let is1 = self.b.ins().icmp_imm(IntCC::Equal, raw, 1);
+                let y = self.b.ins().select(is1, between, above);
+                self.b.ins().select(is0, below, y)
             }
             Guard::Other => {
-                let i = b.ins().iconst(types::I32, i64::from(sw));
-                let hy = b.ins().f64const(tape.hysteresis);
-                let call = b
-                    .ins()
-                    .call(h.other_guard, &[prog, i, sig, n_sig, modes, s0, s1, hy]);
-                b.inst_results(call)[0]
+                let i = self.b.ins().iconst(types::I32, i64::from(sw));
+                let hy = self.b.ins().f64const(tape.hysteresis);
+                let prog = self.b.ins().load(self.ptr, mem(), self.frame, FRAME_PROG);
+                let (s0, s1) = self.sdot();
+                // the tape's slots, every one `Program::guard` reads (the
+                // buffer is at least as long)
+                let n_sig = self.b.ins().iconst(self.ptr, tape.n_slots as i64);
+                let call = self.b.ins().call(
+                    self.h.other_guard,
+                    &[prog, i, self.sig, n_sig, self.modes, s0, s1, hy],
+                );
+                self.forget();
+                self.b.inst_results(call)[0]
             }
-        };
-        let o = i32::try_from(i * 8).expect("switches fit 2 GiB");
-        b.ins().store(mem(), v, out, o);
+        }
     }
-    b.ins().return_(&[]);
-    b.seal_all_blocks();
-    b.finalize();
 }

@@ -130,9 +130,10 @@ extern "C" fn other_guard(
     s1: f64,
     hyst: f64,
 ) -> f64 {
-    // SAFETY: the guards' caller passes the program the code was compiled
-    // for, its signal buffer (`n` long) and its modes (at least
-    // `n_switches`, asserted with the signals' length; `i` is below it).
+    // SAFETY: the code passes the program it was compiled for, its signal
+    // buffer (at least `n`, the tape's slots, long) and its modes (at
+    // least `n_switches`, asserted with the signals' length; `i` is below
+    // it).
     let (prog, sig, m) = unsafe {
         (
             &*prog,

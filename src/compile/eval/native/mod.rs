@@ -1,7 +1,14 @@
 //! Native code for the plain machine's tape (the `native` feature, on by
-//! default): the tape's pass and guards compiled by Cranelift, once per
-//! program, into two machine-code functions that do exactly what
-//! `Tape::pass::<false, false>` and `Tape::guards` do.
+//! default): the tape compiled by Cranelift, once per program, into one
+//! machine-code function that does exactly what `Program::eval` does on
+//! the tape when no comparator slides, in one call: the sliding check,
+//! the references and states into their slots, every instruction
+//! (`Tape::pass::<false, false>`), the integrators' inputs and (for
+//! `eval`, not `eval_rates`) the guards (`Tape::guards`). Its buffers'
+//! lengths are asserted once, before the call. A slide is found by the
+//! code and handed back (nothing done): the two sides are two calls of
+//! the same function without the check and the guards ([`Code::pass`]),
+//! weighted in Rust.
 //!
 //! Bit for bit the tape's: every value is the same operation on the same
 //! operands in the same order (sums left to right, no fused multiply-add:
@@ -20,8 +27,8 @@
 //! reference and the fallback.
 //!
 //! `ANACOMP_NATIVE=off` in the environment keeps every program made
-//! meanwhile on the tape; `ANACOMP_JIT_DUMP=1` prints each pass's machine
-//! code as Cranelift emits it (a developer's aid).
+//! meanwhile on the tape; `ANACOMP_JIT_DUMP=1` prints each program's
+//! machine code as Cranelift emits it (a developer's aid).
 //!
 //! Ownership: the code lives in its own JIT memory behind an `Arc`, shared
 //! by a program's clones and freed when the last drops.
@@ -35,6 +42,7 @@ mod tests;
 
 use super::switch::SwitchMode;
 use super::tape::Tape;
+use super::Workspace;
 use crate::compile::program::{EvalFault, Program};
 
 /// A tape's native code, if it has one.
@@ -91,9 +99,57 @@ impl Code {
         }
     }
 
-    /// One pass of the plain machine (`Tape::pass::<false, false>`), or
-    /// `false` (nothing done) if there is no native code or a buffer is
-    /// shorter than the tape's: the caller runs the tape.
+    /// One evaluation of the plain machine, the whole of what
+    /// `Program::eval` does when no comparator slides, in one call: the
+    /// references and the states into `ws.sig`, every instruction, the
+    /// integrators' inputs into `dx`, and (if `guards`) every switch's guard
+    /// into `ws.guards`, each as the tape computes it
+    /// (`Tape::pass::<false, false>`, `Tape::guards`). `ws.fault` records a
+    /// domain fault, as the tape's; the caller clears it.
+    ///
+    /// [`Entry::Slides`] (nothing done) if a comparator slides: the caller
+    /// weighs the two sides ([`Code::pass`] for each). [`Entry::Tape`]
+    /// (nothing done) if there is no native code or a buffer is shorter
+    /// than the tape's: the caller runs the tape.
+    #[inline]
+    pub(in crate::compile::eval) fn eval(
+        &self,
+        prog: &Program,
+        x: &[f64],
+        operate: bool,
+        ws: &mut Workspace,
+        dx: &mut [f64],
+        guards: bool,
+    ) -> Entry {
+        #[cfg(feature = "native")]
+        if let Some(j) = &self.jit {
+            let out = guards.then_some(ws.guards.as_mut_slice());
+            let flags = gen::SLIDES | u32::from(operate);
+            let (sdot, alpha) = (ws.sdot, ws.alpha);
+            return match j.run(
+                Some(prog),
+                x,
+                flags,
+                &ws.modes,
+                (alpha, sdot),
+                &mut ws.fault,
+                &mut ws.sig,
+                dx,
+                out,
+            ) {
+                Some(0) => Entry::Done,
+                Some(c) => Entry::Slides(c as usize - 1),
+                None => Entry::Tape,
+            };
+        }
+        let _ = (prog, x, operate, ws, dx, guards);
+        Entry::Tape
+    }
+
+    /// One pass of the plain machine (`Tape::pass::<false, false>`) with
+    /// the modes as they are (a sliding comparator's relays weighted by
+    /// `alpha`), or `false` (nothing done) if there is no native code or a
+    /// buffer is shorter than the tape's: the caller runs the tape.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub(in crate::compile::eval) fn pass(
@@ -108,71 +164,95 @@ impl Code {
     ) -> bool {
         #[cfg(feature = "native")]
         if let Some(j) = &self.jit {
-            if x.len() < j.n_states
-                || dx.len() < j.n_states
-                || sig.len() < j.n_slots
-                || modes.len() < j.n_switches
-            {
-                return false;
-            }
-            // SAFETY: the code reads `x[..n_states]`, `modes[..n_switches]`,
-            // its own constants and `sig[..n_slots]`, writes `sig[..n_slots]` and
-            // `dx[..n_states]` (every index the tape names checked below
-            // those sizes by `Tape::new`), and `fault` through the fault
-            // helper; the lengths are checked just above, and the borrows
-            // are exclusive where written.
-            unsafe {
-                (j.pass)(
-                    x.as_ptr(),
-                    sig.as_mut_ptr(),
-                    dx.as_mut_ptr(),
-                    modes.as_ptr(),
-                    alpha,
-                    fault,
-                    u32::from(operate),
-                )
-            };
-            return true;
+            let flags = u32::from(operate);
+            let r = j.run(
+                None,
+                x,
+                flags,
+                modes,
+                (alpha, (0.0, 0.0)),
+                fault,
+                sig,
+                dx,
+                None,
+            );
+            return r.is_some();
         }
         let _ = (x, operate, modes, alpha, fault, sig, dx);
         false
     }
+}
 
-    /// Every switch's guard (`Tape::guards`), or `false` (nothing done) as
-    /// for [`Code::pass`].
-    #[inline]
-    pub(in crate::compile::eval) fn guards(
+/// What [`Code::eval`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(in crate::compile::eval) enum Entry {
+    /// The evaluation, all of it.
+    Done,
+    /// Nothing: this comparator slides.
+    Slides(usize),
+    /// Nothing: the tape's to do.
+    Tape,
+}
+
+#[cfg(feature = "native")]
+impl gen::Jit {
+    /// The code on these buffers, or `None` (nothing done) if one is
+    /// shorter than the tape's; `Some` of the code's answer (0, or `1 + c`
+    /// for a sliding comparator `c` when `flags` has `SLIDES`). `prog` is
+    /// needed, and must be the program whose tape this code is, when
+    /// `guards` is given.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn run(
         &self,
-        prog: &Program,
-        sig: &[f64],
+        prog: Option<&Program>,
+        x: &[f64],
+        flags: u32,
         modes: &[SwitchMode],
-        sdot: (f64, f64),
-        guards: &mut [f64],
-    ) -> bool {
-        #[cfg(feature = "native")]
-        if let Some(j) = &self.jit {
-            if sig.len() < j.n_slots || modes.len() < j.n_switches || guards.len() < j.n_switches {
-                return false;
-            }
-            // SAFETY: as in `pass`: the code reads `sig[..n_slots]`,
-            // `modes[..n_switches]` and its own constants, writes
-            // `guards[..n_switches]`, and hands `prog` (the program this
-            // code is `prog.tape`'s) to `Program::guard` with `sig` whole.
-            unsafe {
-                (j.guards)(
-                    prog,
-                    sig.as_ptr(),
-                    sig.len(),
-                    modes.as_ptr(),
-                    sdot.0,
-                    sdot.1,
-                    guards.as_mut_ptr(),
-                )
-            };
-            return true;
+        (alpha, sdot): (f64, (f64, f64)),
+        fault: &mut Option<EvalFault>,
+        sig: &mut [f64],
+        dx: &mut [f64],
+        guards: Option<&mut [f64]>,
+    ) -> Option<u32> {
+        let (out, n_out) = match guards {
+            Some(g) => (g.as_mut_ptr(), g.len()),
+            None => (std::ptr::null_mut(), usize::MAX),
+        };
+        // one test for every length (each at least the tape's)
+        let short = (x.len() < self.n_states)
+            | (dx.len() < self.n_states)
+            | (sig.len() < self.n_slots)
+            | (modes.len() < self.n_switches)
+            | (n_out < self.n_switches);
+        if short || (!out.is_null() && prog.is_none()) {
+            return None;
         }
-        let _ = (prog, sig, modes, sdot, guards);
-        false
+        let frame = gen::Frame {
+            fault,
+            prog: prog.map_or(std::ptr::null(), |p| p as *const Program),
+            sdot: [sdot.0, sdot.1],
+            flags,
+        };
+        // SAFETY: the code reads `x[..n_states]`, `modes[..n_switches]`,
+        // its own constants and `sig[..n_slots]`, writes `sig[..n_slots]`,
+        // `dx[..n_states]` and (when not null) `guards[..n_switches]`
+        // (every index the tape names checked below those sizes by
+        // `Tape::new`), `fault` through the fault helper, and hands `prog`
+        // (the program this code is `prog.tape`'s, given whenever guards
+        // are) to `Program::guard` with `sig` whole; the lengths are
+        // checked just above, and the borrows are exclusive where written.
+        Some(unsafe {
+            (self.eval)(
+                x.as_ptr(),
+                sig.as_mut_ptr(),
+                dx.as_mut_ptr(),
+                modes.as_ptr(),
+                out,
+                &frame,
+                alpha,
+            )
+        })
     }
 }
 

@@ -11,8 +11,25 @@ use crate::compile::program::{Program, SwitchKind};
 use crate::patch::io::load;
 
 /// Any mode of switch `kind`, right or wrong for the state; a comparator
-/// may slide.
+/// may slide; one in ten a mode of any kind (another kind's is read as
+/// the kind's own, see `SwitchMode`), which the code reads out of line.
 fn random_mode(kind: &SwitchKind, rng: &mut Lcg) -> SwitchMode {
+    if rng.next() > 1.6 {
+        let any = [
+            SwitchMode::Lo,
+            SwitchMode::Hi,
+            SwitchMode::Sliding,
+            SwitchMode::Segment(0),
+            SwitchMode::Segment(1),
+            SwitchMode::Segment(2),
+            SwitchMode::Below,
+            SwitchMode::Between,
+            SwitchMode::Above,
+            SwitchMode::Negative,
+            SwitchMode::NonNegative,
+        ];
+        return any[((rng.next() + 2.0) / 4.0 * any.len() as f64) as usize % any.len()];
+    }
     let count = match kind {
         SwitchKind::Comparator { .. } => 3.0,
         SwitchKind::Abs { .. } | SwitchKind::SignedRoot { .. } => 2.0,
@@ -63,25 +80,48 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
         ws.fault = None;
         tape.pass::<false, false>(prog, &x, operate, &mut ws.pass(), &mut sig_t, &mut dx_t);
         let fault_t = ws.fault.take();
-        let mut fault_n = None;
+        // the pass alone (each side of a slide)
+        let (mut sig_p, mut dx_p) = (sig_n.clone(), dx_n.clone());
+        let mut fault_p = None;
         assert!(tape.native.pass(
             &x,
             operate,
             &modes,
             alpha,
-            &mut fault_n,
-            &mut sig_n,
-            &mut dx_n
+            &mut fault_p,
+            &mut sig_p,
+            &mut dx_p
         ));
-        assert_eq!(fault_n, fault_t, "state {k}: faults");
-        assert_eq!(bits(&sig_n), bits(&sig_t), "state {k}: signals");
-        assert_eq!(bits(&dx_n), bits(&dx_t), "state {k}: derivatives");
-        faults += usize::from(fault_t.is_some());
+        assert_eq!(fault_p, fault_t, "state {k}: faults of the pass");
+        assert_eq!(bits(&sig_p), bits(&sig_t), "state {k}: signals of the pass");
+        assert_eq!(
+            bits(&dx_p),
+            bits(&dx_t),
+            "state {k}: derivatives of the pass"
+        );
+        // the whole evaluation: the pass and the guards in one call
         let m = prog.switches.len();
         let (mut g_t, mut g_n) = (vec![f64::NAN; m], vec![f64::NAN; m]);
         tape.guards(prog, &sig_t, &modes, sdot, &mut g_t);
-        assert!(tape.native.guards(prog, &sig_n, &modes, sdot, &mut g_n));
+        let mut fault_n = None;
+        let jit = tape.native.jit.as_ref().expect("native");
+        let done = jit.run(
+            Some(prog),
+            &x,
+            u32::from(operate),
+            &modes,
+            (alpha, sdot),
+            &mut fault_n,
+            &mut sig_n,
+            &mut dx_n,
+            Some(&mut g_n),
+        );
+        assert_eq!(done, Some(0), "state {k}: evaluated");
+        assert_eq!(fault_n, fault_t, "state {k}: faults");
+        assert_eq!(bits(&sig_n), bits(&sig_t), "state {k}: signals");
+        assert_eq!(bits(&dx_n), bits(&dx_t), "state {k}: derivatives");
         assert_eq!(bits(&g_n), bits(&g_t), "state {k}: guards");
+        faults += usize::from(fault_t.is_some());
     }
     faults
 }
@@ -243,4 +283,150 @@ fn a_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
         &mut sig,
         &mut [0.0; 3]
     ));
+    // guards one short of the switches
+    let mut ws = prog.workspace();
+    ws.guards.pop();
+    let mut dx = [0.0; 3];
+    let entry = prog
+        .tape
+        .native
+        .eval(&prog, &[0.1, 0.2, 0.3], true, &mut ws, &mut dx, true);
+    assert_eq!(entry, super::Entry::Tape);
+    // without guards their length does not matter
+    let entry = prog
+        .tape
+        .native
+        .eval(&prog, &[0.1, 0.2, 0.3], true, &mut ws, &mut dx, false);
+    assert_eq!(entry, super::Entry::Done);
+}
+
+/// `prog` on the tape alone (its native code dropped).
+fn on_the_tape(prog: &Program) -> Program {
+    let mut t = prog.clone();
+    t.tape.native = super::Code::default();
+    assert!(!t.runs_native());
+    t
+}
+
+#[test]
+fn an_evaluation_is_the_tapes_through_the_one_native_call() {
+    // `Program::eval` and `eval_rates` (the native entry, a slide's two
+    // passes among them) against the same program on the tape: every
+    // signal, derivative, guard, weight and fault to the bit
+    for patch in [ELEMENTS, "patches/copying_unscaled.ron"] {
+        let prog = if patch == ELEMENTS {
+            program_on(ELEMENTS, &plain_machine("Ideal"))
+        } else {
+            let (p, _) = load(std::path::Path::new(patch)).expect("bundled patch loads");
+            compile(&p).expect("bundled patch compiles")
+        };
+        assert!(prog.runs_native());
+        assert!(!prog.tape.comparators.is_empty(), "{patch}: a comparator");
+        let tape = on_the_tape(&prog);
+        let (mut wn, mut wt) = (prog.workspace(), tape.workspace());
+        let n = prog.n_states();
+        let mut rng = Lcg(5);
+        let mut slides = 0;
+        for k in 0..1500 {
+            let x: Vec<f64> = (0..n).map(|_| rng.next() * 2.0).collect();
+            let modes: Vec<SwitchMode> = prog
+                .switches
+                .iter()
+                .map(|s| random_mode(&s.kind, &mut rng))
+                .collect();
+            slides += usize::from(prog.tape.sliding(&modes).is_some());
+            let sdot = (rng.next(), rng.next());
+            let operate = k % 4 != 3;
+            let stale: Vec<f64> = (0..prog.switches.len()).map(|_| rng.next()).collect();
+            for w in [&mut wn, &mut wt] {
+                w.modes.clone_from(&modes);
+                w.sdot = sdot;
+                w.guards.clone_from(&stale);
+            }
+            let (mut dn, mut dt) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+            let (okn, okt) = if k % 2 == 0 {
+                (
+                    prog.eval(&x, operate, &mut wn, &mut dn),
+                    tape.eval(&x, operate, &mut wt, &mut dt),
+                )
+            } else {
+                (
+                    prog.eval_rates(&x, operate, &mut wn, &mut dn),
+                    tape.eval_rates(&x, operate, &mut wt, &mut dt),
+                )
+            };
+            assert_eq!(okn, okt, "{patch} {k}: success");
+            assert_eq!(wn.fault, wt.fault, "{patch} {k}: faults");
+            assert_eq!(nan_bits(&wn.sig), nan_bits(&wt.sig), "{patch} {k}: signals");
+            assert_eq!(nan_bits(&dn), nan_bits(&dt), "{patch} {k}: derivatives");
+            assert_eq!(
+                nan_bits(&wn.guards),
+                nan_bits(&wt.guards),
+                "{patch} {k}: guards"
+            );
+            if k % 2 == 1 {
+                assert_eq!(bits(&wn.guards), bits(&stale), "{patch} {k}: rates alone");
+            }
+            assert_eq!(
+                wn.alpha.to_bits(),
+                wt.alpha.to_bits(),
+                "{patch} {k}: weight"
+            );
+            assert_eq!(
+                wn.sdot.0.to_bits(),
+                wt.sdot.0.to_bits(),
+                "{patch} {k}: sdot"
+            );
+            assert_eq!(
+                wn.sdot.1.to_bits(),
+                wt.sdot.1.to_bits(),
+                "{patch} {k}: sdot"
+            );
+        }
+        assert!(slides > 100, "{patch}: {slides} sliding evaluations");
+    }
+}
+
+#[test]
+fn a_sliding_comparator_is_named_and_nothing_is_done() {
+    let prog = program_on(ELEMENTS, &plain_machine("Ideal"));
+    let mut ws = prog.workspace();
+    let n = prog.n_states();
+    let x = vec![0.25; n];
+    let comparators = prog.tape.comparators.clone();
+    assert!(!comparators.is_empty());
+    let mut dx = vec![f64::NAN; n];
+    assert_eq!(
+        prog.tape
+            .native
+            .eval(&prog, &x, true, &mut ws, &mut dx, true),
+        super::Entry::Done
+    );
+    assert!(dx.iter().all(|d| !d.is_nan()), "derivatives written");
+    // the last comparator slides, then the first too: the first of the
+    // tape's comparators that slides is named, as `Tape::sliding` names it
+    for (sliding, named) in [
+        (
+            vec![*comparators.last().expect("one")],
+            *comparators.last().expect("one"),
+        ),
+        (comparators.clone(), comparators[0]),
+    ] {
+        let mut ws = prog.workspace();
+        for &c in &sliding {
+            ws.modes[c as usize] = SwitchMode::Sliding;
+        }
+        ws.sig.fill(7.0);
+        ws.guards.fill(7.0);
+        let mut dx = vec![7.0; n];
+        assert_eq!(
+            prog.tape
+                .native
+                .eval(&prog, &x, true, &mut ws, &mut dx, true),
+            super::Entry::Slides(named as usize)
+        );
+        assert_eq!(prog.sliding(&ws), Some(named as usize));
+        let untouched = |v: &[f64]| v.iter().all(|&s| s == 7.0);
+        assert!(untouched(&ws.sig) && untouched(&ws.guards) && untouched(&dx));
+    }
 }
