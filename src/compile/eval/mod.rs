@@ -148,6 +148,7 @@ impl Program {
     ///
     /// # Panics
     /// If `ws` is not this program's workspace (its buffers too short).
+    #[inline]
     pub fn eval(&self, x: &[f64], operate: bool, ws: &mut Workspace, dx: &mut [f64]) -> bool {
         self.eval_with(x, operate, ws, dx, true)
     }
@@ -156,6 +157,7 @@ impl Program {
     /// inner stages of a step, whose guards nothing reads (the executor
     /// compares guards at a step's ends and on its continuous extension).
     /// The signals and derivatives are those of [`Program::eval`], to the bit.
+    #[inline]
     pub fn eval_rates(&self, x: &[f64], operate: bool, ws: &mut Workspace, dx: &mut [f64]) -> bool {
         self.eval_with(x, operate, ws, dx, false)
     }
