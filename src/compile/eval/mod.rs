@@ -330,7 +330,14 @@ impl Program {
                     tape.pass::<false, false>(self, x, operate, p, sig, dx)
                 }
             }
-            (true, false) => tape.pass::<true, false>(self, x, operate, p, sig, dx),
+            (true, false) => {
+                if !tape
+                    .native
+                    .pass_noisy(x, operate, p.modes, p.alpha, p.noise, p.fault, sig, dx)
+                {
+                    tape.pass::<true, false>(self, x, operate, p, sig, dx)
+                }
+            }
             (false, true) => tape.pass::<false, true>(self, x, operate, p, sig, dx),
             (true, true) => tape.pass::<true, true>(self, x, operate, p, sig, dx),
         }

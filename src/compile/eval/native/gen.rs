@@ -2,6 +2,7 @@
 //! its guards (see the module documentation of `native`).
 
 use super::helpers;
+use crate::compile::eval::errors::Errors;
 use crate::compile::eval::switch::SwitchMode;
 use crate::compile::eval::tape::{Deriv, FTerm, Guard, Ins, Tape};
 use crate::compile::program::{Domain, EvalFault, Program, Slot};
@@ -15,7 +16,9 @@ use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{default_libcall_names, DataDescription, Linkage, Module};
 use std::collections::HashMap;
 
-/// The pass: `(x, sig, dx, modes, alpha, fault, operate)`.
+/// The pass: `(x, sig, dx, modes, alpha, fault, operate, noise)`; `noise`
+/// is read by an imperfect machine's code only (the plain machine's may
+/// be passed null).
 pub(super) type PassFn = unsafe extern "C" fn(
     *const f64,
     *mut f64,
@@ -24,6 +27,7 @@ pub(super) type PassFn = unsafe extern "C" fn(
     f64,
     *mut Option<EvalFault>,
     u32,
+    *const f64,
 );
 
 /// The guards: `(prog, sig, n_sig, modes, sdot.0, sdot.1, guards)`.
@@ -39,6 +43,9 @@ pub(in crate::compile::eval) struct Jit {
     pub(super) n_slots: usize,
     pub(super) n_switches: usize,
     pub(super) n_states: usize,
+    /// Whether the pass is the imperfect machine's (`Tape::pass::<true,
+    /// false>`, reading the noise), not the plain one's.
+    pub(super) noisy: bool,
 }
 
 // SAFETY: after `finalize_definitions` the module's memory is only executed
@@ -114,7 +121,7 @@ pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
 
     // the pass
     let mut s = Signature::new(cc);
-    for t in [ptr, ptr, ptr, ptr, types::F64, ptr, types::I32] {
+    for t in [ptr, ptr, ptr, ptr, types::F64, ptr, types::I32, ptr] {
         s.params.push(AbiParam::new(t));
     }
     ctx.func.signature = s.clone();
@@ -176,6 +183,7 @@ pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
         n_slots: tape.n_slots,
         n_switches: tape.n_switches,
         n_states: tape.states.len(),
+        noisy: tape.errors.is_some(),
     })
 }
 
@@ -514,6 +522,9 @@ struct PassGen<'a, 'b, 't> {
     alpha: Value,
     fault: Value,
     operate: Value,
+    /// The imperfect machine's errors (the tape's), and its noise buffer
+    /// (`n_slots` long): `None` on the plain machine.
+    imp: Option<(&'a Errors, Value)>,
 }
 
 impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
@@ -549,6 +560,7 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             alpha: p[4],
             fault: p[5],
             operate: p[6],
+            imp: tape.errors.as_ref().map(|e| (e, p[7])),
         }
     }
 
@@ -691,6 +703,17 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
         for (i, &slot) in tape.states.iter().enumerate() {
             let o = i32::try_from(i * 8).expect("states fit 2 GiB");
             let v = self.b.ins().load(types::F64, mem(), self.x, o);
+            // an integrator's output on the imperfect machine: its state,
+            // offset and noise, `x + (o + n)`
+            let v = match self.imp {
+                Some((e, noise)) => {
+                    let k = self.f(e.offset[slot as usize]);
+                    let n = self.b.ins().load(types::F64, mem(), noise, off(slot));
+                    let kn = self.b.ins().fadd(k, n);
+                    self.b.ins().fadd(v, kn)
+                }
+                None => v,
+            };
             self.set(slot, v);
         }
         for &(slot, v) in &tape.consts {
@@ -905,7 +928,65 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
                 (out, self.b.ins().select(is_below, below, y))
             }
         };
+        let v = self.finish(ins, out, v);
         self.set(out, v);
+    }
+
+    /// Element output `v` of `ins` into slot `out` finished as
+    /// `Tape::exec` finishes it (`Post`): on the imperfect machine a
+    /// multiplier's square law `v + c·(x² + y²)/ref`, a function
+    /// generator's gain `v·g`, then an amplifier's offset and noise,
+    /// `v + o + n`. A passive slot's `(o, n)` is `(−0, −0)` (`Errors`, and
+    /// the noise buffer, `errors::passive_noise`, which the noise never
+    /// writes there) and `v + (−0) + (−0)` is `v`: its output is left as
+    /// it is. On the plain machine, `v`.
+    fn finish(&mut self, ins: &Ins, out: Slot, v: Value) -> Value {
+        let Some((e, noise)) = self.imp else {
+            return v;
+        };
+        let o = out as usize;
+        let v = match *ins {
+            Ins::Mul { law, .. } => {
+                let (x, y) = (self.get(law.x), self.get(law.y));
+                let xx = self.b.ins().fmul(x, x);
+                let yy = self.b.ins().fmul(y, y);
+                let sq = self.b.ins().fadd(xx, yy);
+                let c = self.f(e.curve[o]);
+                let csq = self.b.ins().fmul(c, sq);
+                let r = self.f(self.tape.reference);
+                let err = self.b.ins().fdiv(csq, r);
+                self.b.ins().fadd(v, err)
+            }
+            Ins::Func { .. } | Ins::SignedRoot { .. } | Ins::Abs { .. } | Ins::Dfg { .. } => {
+                self.mul(e.post[o].0, v)
+            }
+            _ => v,
+        };
+        if !self.tape.amp[o] {
+            return v;
+        }
+        let k = self.f(e.offset[o]);
+        let n = self.b.ins().load(types::F64, mem(), noise, off(out));
+        let v = self.b.ins().fadd(v, k);
+        self.b.ins().fadd(v, n)
+    }
+
+    /// Integrator `i`'s input from its junction's sum `acc`, when
+    /// operating: `0 − acc` (`0.0 −`, not `−`: to the bit), on the
+    /// imperfect machine `drift − gain·acc` (the capacitor's error scales
+    /// the input current; the drift is the amplifier's own).
+    fn input(&mut self, i: usize, acc: Value) -> Value {
+        match self.imp {
+            Some((e, _)) => {
+                let drift = self.f(e.drift[i]);
+                let ga = self.mul(e.gain[i], acc);
+                self.b.ins().fsub(drift, ga)
+            }
+            None => {
+                let zero = self.b.ins().f64const(0.0);
+                self.b.ins().fsub(zero, acc)
+            }
+        }
     }
 
     /// The integrators' inputs into `dx`: the tape's common case (`Ones`,
@@ -930,8 +1011,7 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
         for (i, t) in ones.terms.iter().enumerate() {
             let v = self.get(t.slot);
             let gv = self.mul(t.gain, v);
-            let zero = self.b.ins().f64const(0.0);
-            let d = self.b.ins().fsub(zero, gv);
+            let d = self.input(i, gv);
             self.store_dx(i, d);
         }
         self.b.ins().return_(&[]);
@@ -958,13 +1038,13 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
                     self.sum_fused(&tape.deriv_terms[start as usize..end as usize])
                 }
             };
-            let zero = self.b.ins().f64const(0.0);
             let v = match operate {
                 Some(op) => {
-                    let d = self.b.ins().fsub(zero, acc);
+                    let d = self.input(i, acc);
+                    let zero = self.b.ins().f64const(0.0);
                     self.b.ins().select(op, d, zero)
                 }
-                None => zero,
+                None => self.b.ins().f64const(0.0),
             };
             self.store_dx(i, v);
         }

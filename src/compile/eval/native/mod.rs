@@ -60,10 +60,11 @@ impl PartialEq for Code {
 
 impl Code {
     /// The native code of `tape` (`prog`'s), if its machine is the plain
-    /// one, it has no high-gain amplifier, and the host has a back end.
+    /// or the imperfect one (not realistic), it has no high-gain
+    /// amplifier, and the host has a back end.
     pub(in crate::compile::eval) fn new(tape: &Tape, prog: &Program) -> Code {
-        let plain = prog.imperfect.is_none() && !prog.realistic && prog.high_gains.is_empty();
-        if !plain || !wanted() {
+        let generated = !prog.realistic && prog.high_gains.is_empty();
+        if !generated || !wanted() {
             return Code::default();
         }
         #[cfg(feature = "native")]
@@ -108,7 +109,8 @@ impl Code {
     ) -> bool {
         #[cfg(feature = "native")]
         if let Some(j) = &self.jit {
-            if x.len() < j.n_states
+            if j.noisy
+                || x.len() < j.n_states
                 || dx.len() < j.n_states
                 || sig.len() < j.n_slots
                 || modes.len() < j.n_switches
@@ -130,11 +132,59 @@ impl Code {
                     alpha,
                     fault,
                     u32::from(operate),
+                    std::ptr::null(),
                 )
             };
             return true;
         }
         let _ = (x, operate, modes, alpha, fault, sig, dx);
+        false
+    }
+
+    /// One pass of the imperfect machine (`Tape::pass::<true, false>`)
+    /// with the noise `noise` (the workspace's, filled for the pass's
+    /// time), or `false` (nothing done) as for [`Code::pass`].
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    pub(in crate::compile::eval) fn pass_noisy(
+        &self,
+        x: &[f64],
+        operate: bool,
+        modes: &[SwitchMode],
+        alpha: f64,
+        noise: &[f64],
+        fault: &mut Option<EvalFault>,
+        sig: &mut [f64],
+        dx: &mut [f64],
+    ) -> bool {
+        #[cfg(feature = "native")]
+        if let Some(j) = &self.jit {
+            if !j.noisy
+                || x.len() < j.n_states
+                || dx.len() < j.n_states
+                || sig.len() < j.n_slots
+                || noise.len() < j.n_slots
+                || modes.len() < j.n_switches
+            {
+                return false;
+            }
+            // SAFETY: as in `pass`, and the code reads `noise[..n_slots]`
+            // (checked just above).
+            unsafe {
+                (j.pass)(
+                    x.as_ptr(),
+                    sig.as_mut_ptr(),
+                    dx.as_mut_ptr(),
+                    modes.as_ptr(),
+                    alpha,
+                    fault,
+                    u32::from(operate),
+                    noise.as_ptr(),
+                )
+            };
+            return true;
+        }
+        let _ = (x, operate, modes, alpha, noise, fault, sig, dx);
         false
     }
 

@@ -1,6 +1,8 @@
 //! The native code against the tape it was compiled from: the same
 //! signals, derivatives, faults and guards to the bit, at random states,
-//! modes (a comparator's slide among them), weights and attractions.
+//! modes (a comparator's slide among them), weights and attractions, on
+//! the plain machine and on the imperfect one (its noise at random times,
+//! several seeds).
 
 use crate::compile::compile;
 use crate::compile::eval::switch::SwitchMode;
@@ -9,6 +11,7 @@ use crate::compile::eval::tests::{
 };
 use crate::compile::program::{Program, SwitchKind};
 use crate::patch::io::load;
+use crate::patch::{Imperfections, PatchKind};
 
 /// Any mode of switch `kind`, right or wrong for the state; a comparator
 /// may slide.
@@ -22,11 +25,55 @@ fn random_mode(kind: &SwitchKind, rng: &mut Lcg) -> SwitchMode {
     SwitchMode::of(kind, ((rng.next() + 2.0) / 4.0 * count) as u8)
 }
 
+/// One pass of `prog`'s native code, as the evaluator calls it for its
+/// machine (the imperfect one's with the workspace's noise): whether it
+/// ran.
+#[allow(clippy::too_many_arguments)]
+fn native_pass(
+    prog: &Program,
+    noise: &[f64],
+    x: &[f64],
+    operate: bool,
+    modes: &[SwitchMode],
+    alpha: f64,
+    fault: &mut Option<crate::compile::program::EvalFault>,
+    sig: &mut [f64],
+    dx: &mut [f64],
+) -> bool {
+    let code = &prog.tape.native;
+    match prog.imperfect {
+        Some(_) => code.pass_noisy(x, operate, modes, alpha, noise, fault, sig, dx),
+        None => code.pass(x, operate, modes, alpha, fault, sig, dx),
+    }
+}
+
+/// The tape's pass for `prog`'s machine (plain or imperfect, never
+/// realistic: neither has native code).
+fn tape_pass(
+    prog: &Program,
+    x: &[f64],
+    operate: bool,
+    ws: &mut crate::compile::eval::Workspace,
+    sig: &mut [f64],
+    dx: &mut [f64],
+) {
+    assert!(!prog.realistic);
+    match prog.imperfect {
+        Some(_) => prog
+            .tape
+            .pass::<true, false>(prog, x, operate, &mut ws.pass(), sig, dx),
+        None => prog
+            .tape
+            .pass::<false, false>(prog, x, operate, &mut ws.pass(), sig, dx),
+    }
+}
+
 /// The native pass and guards against the tape's at `states` random
-/// states; returns how many passes faulted (so a caller can see the fault
-/// path taken).
+/// states (on the imperfect machine, each at a random time, its noise
+/// filled as the evaluator fills it); returns how many passes faulted (so
+/// a caller can see the fault path taken).
 fn native_is_the_tape(prog: &Program, states: usize) -> usize {
-    assert!(prog.runs_native(), "the plain machine runs native code");
+    assert!(prog.runs_native(), "the machine runs native code");
     let tape = &prog.tape;
     let n = prog.n_states();
     let slots = prog.names.len();
@@ -61,10 +108,18 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
         ws.modes.clone_from(&modes);
         ws.alpha = alpha;
         ws.fault = None;
-        tape.pass::<false, false>(prog, &x, operate, &mut ws.pass(), &mut sig_t, &mut dx_t);
+        if let Some(im) = &prog.imperfect {
+            // a time of a long run, its noise on every amplifier (the
+            // noise of a passive slot stays −0: `errors::passive_noise`)
+            ws.t = (rng.next() + 2.0) * 25.0;
+            im.fill_noise(ws.t, &mut ws.noise);
+        }
+        tape_pass(prog, &x, operate, &mut ws, &mut sig_t, &mut dx_t);
         let fault_t = ws.fault.take();
         let mut fault_n = None;
-        assert!(tape.native.pass(
+        assert!(native_pass(
+            prog,
+            &ws.noise,
             &x,
             operate,
             &modes,
@@ -95,26 +150,96 @@ fn the_native_code_computes_every_element_as_the_tape() {
     assert!(faults > 100, "{faults} faulted passes");
 }
 
+/// The every-element patch on the imperfect machine of `seed` (loud
+/// errors, `hysteresis` volts on the relays).
+fn imperfect_on(seed: u64, hysteresis: f64) -> Program {
+    let machine =
+        imperfect_machine(hysteresis, "Ideal").replace("seed: 5", &format!("seed: {seed}"));
+    assert!(machine.contains(&format!("seed: {seed},")), "{machine}");
+    program_on(ELEMENTS, &machine)
+}
+
+#[test]
+fn the_native_code_computes_every_element_as_the_tape_on_the_imperfect_machine() {
+    for (seed, hysteresis) in [(5, 0.0), (0, 0.01), (17, 0.05), (123_456, 0.0)] {
+        let prog = imperfect_on(seed, hysteresis);
+        let faults = native_is_the_tape(&prog, 1000);
+        assert!(faults > 50, "seed {seed}: {faults} faulted passes");
+    }
+}
+
+#[test]
+fn the_imperfect_machines_errors_reach_the_native_signals() {
+    // not a test of the tape against itself: the native signals of the
+    // imperfect machine differ from the plain machine's wherever it has an
+    // error, and equal them where it has none
+    let plain = program_on(ELEMENTS, &plain_machine("Ideal"));
+    let imp = imperfect_on(5, 0.0);
+    let run = |prog: &Program| {
+        let mut ws = prog.workspace();
+        if let Some(im) = &prog.imperfect {
+            im.fill_noise(1.25, &mut ws.noise);
+        }
+        let (mut sig, mut dx) = (vec![0.0; prog.names.len()], vec![0.0; prog.n_states()]);
+        sig[0] = prog.reference;
+        sig[1] = -prog.reference;
+        let mut fault = None;
+        let x = [0.3, -0.2, 0.1];
+        assert!(native_pass(
+            prog, &ws.noise, &x, true, &ws.modes, 0.5, &mut fault, &mut sig, &mut dx
+        ));
+        (sig, dx)
+    };
+    let ((sig_p, dx_p), (sig_i, dx_i)) = (run(&plain), run(&imp));
+    assert_eq!(plain.names, imp.names);
+    for (k, name) in plain.names.iter().enumerate() {
+        if imp.saturates[k] {
+            assert_ne!(sig_p[k], sig_i[k], "{name}: an amplifier's errors");
+        }
+    }
+    // every integrator drifts and has a capacitor error
+    for (a, b) in dx_p.iter().zip(&dx_i) {
+        assert_ne!(a, b);
+    }
+}
+
 #[test]
 fn the_native_code_computes_every_bundled_patch_as_the_tape() {
     let mut native = 0;
+    let mut imperfect = 0;
     for entry in std::fs::read_dir("patches").expect("patches/") {
         let path = entry.expect("entry").path();
         let (patch, _) = load(&path).expect("bundled patch loads");
-        let prog = compile(&patch).expect("bundled patch compiles");
-        if prog.runs_native() {
-            native_is_the_tape(&prog, 200);
-            native += 1;
-        } else {
-            // only a machine the tape alone serves keeps it
-            assert!(
-                prog.imperfect.is_some() || prog.realistic || !prog.high_gains.is_empty(),
-                "{}",
-                path.display()
-            );
+        // as bundled, then (a scaled patch) on three named machines
+        let seeds: &[Option<u64>] = match patch.machine.kind {
+            PatchKind::Scaled => &[None, Some(0), Some(7), Some(1_000_003)],
+            _ => &[None],
+        };
+        for &seed in seeds {
+            let mut patch = patch.clone();
+            if let Some(seed) = seed {
+                patch.machine.imperfections = Some(Imperfections::eai680(seed));
+            }
+            let prog = compile(&patch).expect("bundled patch compiles");
+            if prog.runs_native() {
+                native_is_the_tape(&prog, 100);
+                native += 1;
+                imperfect += usize::from(prog.imperfect.is_some());
+            } else {
+                // only a machine the tape alone serves keeps it
+                assert!(
+                    prog.realistic || !prog.high_gains.is_empty(),
+                    "{} (seed {seed:?})",
+                    path.display()
+                );
+            }
         }
     }
-    assert!(native >= 15, "{native} patches run native code");
+    assert!(native >= 45, "{native} programs run native code");
+    assert!(
+        imperfect >= 30,
+        "{imperfect} imperfect programs run native code"
+    );
 }
 
 /// The bits of every value but a NaN's, which stand for any NaN: IEEE
@@ -130,10 +255,21 @@ fn nan_bits(v: &[f64]) -> Vec<Option<u64>> {
 #[test]
 fn signed_zeros_and_nans_take_the_tapes_path() {
     // a root, a signed root and a function generator fed exact zeros of
-    // both signs, infinities and a NaN
-    let prog = program_on(ELEMENTS, &plain_machine("Ideal"));
-    let tape = &prog.tape;
+    // both signs, infinities and a NaN, on the plain machine and on the
+    // imperfect one (with and without its noise)
+    signed_zeros_and_nans(&program_on(ELEMENTS, &plain_machine("Ideal")), None);
+    let imp = imperfect_on(3, 0.0);
+    signed_zeros_and_nans(&imp, None);
+    signed_zeros_and_nans(&imp, Some(0.75));
+}
+
+/// The specials of [`signed_zeros_and_nans_take_the_tapes_path`] on
+/// `prog`, its noise filled at `t` if given.
+fn signed_zeros_and_nans(prog: &Program, t: Option<f64>) {
     let mut ws = prog.workspace();
+    if let (Some(im), Some(t)) = (&prog.imperfect, t) {
+        im.fill_noise(t, &mut ws.noise);
+    }
     let specials = [
         0.0,
         -0.0,
@@ -152,11 +288,12 @@ fn signed_zeros_and_nans_take_the_tapes_path() {
                 let mut sig_n = sig_t.clone();
                 let (mut dx_t, mut dx_n) = ([0.0; 3], [0.0; 3]);
                 ws.fault = None;
-                tape.pass::<false, false>(&prog, &x, true, &mut ws.pass(), &mut sig_t, &mut dx_t);
+                tape_pass(prog, &x, true, &mut ws, &mut sig_t, &mut dx_t);
                 let mut fault = None;
-                assert!(tape
-                    .native
-                    .pass(&x, true, &ws.modes, 0.5, &mut fault, &mut sig_n, &mut dx_n));
+                let modes = ws.modes.clone();
+                assert!(native_pass(
+                    prog, &ws.noise, &x, true, &modes, 0.5, &mut fault, &mut sig_n, &mut dx_n
+                ));
                 assert_eq!(nan_bits(&sig_n), nan_bits(&sig_t), "{x:?}");
                 assert_eq!(nan_bits(&dx_n), nan_bits(&dx_t), "{x:?}");
                 assert_eq!(format!("{fault:?}"), format!("{:?}", ws.fault), "{x:?}");
@@ -166,17 +303,19 @@ fn signed_zeros_and_nans_take_the_tapes_path() {
 }
 
 #[test]
-fn other_machines_and_high_gain_amplifiers_keep_the_tape() {
+fn realistic_machines_and_high_gain_amplifiers_keep_the_tape() {
     assert!(program_on(ELEMENTS, &plain_machine("Ideal")).runs_native());
+    assert!(program_on(ELEMENTS, &imperfect_machine(0.0, "Ideal")).runs_native());
     for machine in [
         plain_machine("Realistic"),
-        imperfect_machine(0.0, "Ideal"),
         imperfect_machine(1e-3, "Realistic"),
     ] {
         let prog = program_on(ELEMENTS, &machine);
         assert!(!prog.runs_native(), "{machine}");
     }
-    assert!(!program_on(HIGH_GAIN, &plain_machine("Ideal")).runs_native());
+    for machine in [plain_machine("Ideal"), imperfect_machine(0.0, "Ideal")] {
+        assert!(!program_on(HIGH_GAIN, &machine).runs_native(), "{machine}");
+    }
 }
 
 #[test]
@@ -238,6 +377,52 @@ fn a_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
         &[0.1, 0.2, 0.3],
         true,
         &modes,
+        0.0,
+        &mut fault,
+        &mut sig,
+        &mut [0.0; 3]
+    ));
+    // the plain machine's code takes no noise
+    let noise = prog.workspace().noise;
+    assert!(!prog.tape.native.pass_noisy(
+        &[0.1, 0.2, 0.3],
+        true,
+        &modes,
+        0.0,
+        &noise,
+        &mut fault,
+        &mut sig,
+        &mut [0.0; 3]
+    ));
+}
+
+#[test]
+fn a_noise_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
+    let prog = imperfect_on(5, 0.0);
+    let mut sig = vec![0.0; prog.names.len()];
+    let ws = prog.workspace();
+    let mut fault = None;
+    let x = [0.1, 0.2, 0.3];
+    let short = &ws.noise[..prog.names.len() - 1];
+    let mut pass = |noise: &[f64], sig: &mut [f64]| {
+        prog.tape.native.pass_noisy(
+            &x,
+            true,
+            &ws.modes,
+            0.0,
+            noise,
+            &mut fault,
+            sig,
+            &mut [0.0; 3],
+        )
+    };
+    assert!(!pass(short, &mut sig));
+    assert!(pass(&ws.noise, &mut sig));
+    // and the imperfect machine's code never runs as the plain one's
+    assert!(!prog.tape.native.pass(
+        &x,
+        true,
+        &ws.modes,
         0.0,
         &mut fault,
         &mut sig,
