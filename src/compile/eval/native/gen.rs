@@ -2,6 +2,7 @@
 //! module documentation of `native`).
 
 use super::helpers;
+use crate::compile::eval::errors::Errors;
 use crate::compile::eval::switch::SwitchMode;
 use crate::compile::eval::tape::{Deriv, FTerm, Guard, Ins, Tape};
 use crate::compile::program::{Domain, EvalFault, Program, Slot};
@@ -38,6 +39,9 @@ pub(super) struct Frame {
     pub(super) prog: *const Program,
     /// `Workspace::sdot`.
     pub(super) sdot: [f64; 2],
+    /// The imperfect machine's noise (`Workspace::noise`, filled for the
+    /// evaluation's time, `n_slots` long); null on the plain machine.
+    pub(super) noise: *const f64,
     /// `OPERATE` and `SLIDES`.
     pub(super) flags: u32,
 }
@@ -52,6 +56,7 @@ const FRAME_FAULT: i32 = std::mem::offset_of!(Frame, fault) as i32;
 const FRAME_PROG: i32 = std::mem::offset_of!(Frame, prog) as i32;
 const FRAME_FLAGS: i32 = std::mem::offset_of!(Frame, flags) as i32;
 const FRAME_SDOT: i32 = std::mem::offset_of!(Frame, sdot) as i32;
+const FRAME_NOISE: i32 = std::mem::offset_of!(Frame, noise) as i32;
 
 /// A tape's native code and the JIT memory it lives in.
 pub(in crate::compile::eval) struct Jit {
@@ -61,6 +66,9 @@ pub(in crate::compile::eval) struct Jit {
     pub(super) n_slots: usize,
     pub(super) n_switches: usize,
     pub(super) n_states: usize,
+    /// Whether the pass is the imperfect machine's (`Tape::pass::<true,
+    /// false>`, reading the noise), not the plain one's.
+    pub(super) noisy: bool,
 }
 
 // SAFETY: after `finalize_definitions` the module's memory is only executed
@@ -178,6 +186,7 @@ pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
         n_slots: tape.n_slots,
         n_switches: tape.n_switches,
         n_states: tape.states.len(),
+        noisy: tape.errors.is_some(),
     })
 }
 
@@ -567,6 +576,9 @@ struct PassGen<'a, 'b, 't> {
     flags: Value,
     /// Nonzero when operating.
     operate: Value,
+    /// The imperfect machine's errors (the tape's), and its noise buffer
+    /// (`n_slots` long): `None` on the plain machine.
+    imp: Option<(&'a Errors, Value)>,
 }
 
 impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
@@ -586,6 +598,11 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
         let k = b.ins().symbol_value(ptr, gv);
         let flags = b.ins().load(types::I32, mem(), p[5], FRAME_FLAGS);
         let operate = b.ins().band_imm(flags, i64::from(OPERATE));
+        // the imperfect machine's noise buffer, once
+        let imp = tape.errors.as_ref().map(|e| {
+            let noise = b.ins().load(ptr, mem(), p[5], FRAME_NOISE);
+            (e, noise)
+        });
         PassGen {
             b,
             tape,
@@ -606,6 +623,7 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             alpha: p[6],
             flags,
             operate,
+            imp,
         }
     }
 
@@ -768,6 +786,17 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
         for (i, &slot) in tape.states.iter().enumerate() {
             let o = i32::try_from(i * 8).expect("states fit 2 GiB");
             let v = self.b.ins().load(types::F64, mem(), self.x, o);
+            // an integrator's output on the imperfect machine: its state,
+            // offset and noise, `x + (o + n)`
+            let v = match self.imp {
+                Some((e, noise)) => {
+                    let k = self.f(e.offset[slot as usize]);
+                    let n = self.b.ins().load(types::F64, mem(), noise, off(slot));
+                    let kn = self.b.ins().fadd(k, n);
+                    self.b.ins().fadd(v, kn)
+                }
+                None => v,
+            };
             self.set(slot, v);
         }
         for &(slot, v) in &tape.consts {
@@ -1036,7 +1065,65 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
                 (out, self.b.ins().select(is_below, below, y))
             }
         };
+        let v = self.finish(ins, out, v);
         self.set(out, v);
+    }
+
+    /// Element output `v` of `ins` into slot `out` finished as
+    /// `Tape::exec` finishes it (`Post`): on the imperfect machine a
+    /// multiplier's square law `v + c·(x² + y²)/ref`, a function
+    /// generator's gain `v·g`, then an amplifier's offset and noise,
+    /// `v + o + n`. A passive slot's `(o, n)` is `(−0, −0)` (`Errors`, and
+    /// the noise buffer, `errors::passive_noise`, which the noise never
+    /// writes there) and `v + (−0) + (−0)` is `v`: its output is left as
+    /// it is. On the plain machine, `v`.
+    fn finish(&mut self, ins: &Ins, out: Slot, v: Value) -> Value {
+        let Some((e, noise)) = self.imp else {
+            return v;
+        };
+        let o = out as usize;
+        let v = match *ins {
+            Ins::Mul { law, .. } => {
+                let (x, y) = (self.get(law.x), self.get(law.y));
+                let xx = self.b.ins().fmul(x, x);
+                let yy = self.b.ins().fmul(y, y);
+                let sq = self.b.ins().fadd(xx, yy);
+                let c = self.f(e.curve[o]);
+                let csq = self.b.ins().fmul(c, sq);
+                let r = self.f(self.tape.reference);
+                let err = self.b.ins().fdiv(csq, r);
+                self.b.ins().fadd(v, err)
+            }
+            Ins::Func { .. } | Ins::SignedRoot { .. } | Ins::Abs { .. } | Ins::Dfg { .. } => {
+                self.mul(e.post[o].0, v)
+            }
+            _ => v,
+        };
+        if !self.tape.amp[o] {
+            return v;
+        }
+        let k = self.f(e.offset[o]);
+        let n = self.b.ins().load(types::F64, mem(), noise, off(out));
+        let v = self.b.ins().fadd(v, k);
+        self.b.ins().fadd(v, n)
+    }
+
+    /// Integrator `i`'s input from its junction's sum `acc`, when
+    /// operating: `0 − acc` (`0.0 −`, not `−`: to the bit), on the
+    /// imperfect machine `drift − gain·acc` (the capacitor's error scales
+    /// the input current; the drift is the amplifier's own).
+    fn input(&mut self, i: usize, acc: Value) -> Value {
+        match self.imp {
+            Some((e, _)) => {
+                let drift = self.f(e.drift[i]);
+                let ga = self.mul(e.gain[i], acc);
+                self.b.ins().fsub(drift, ga)
+            }
+            None => {
+                let zero = self.b.ins().f64const(0.0);
+                self.b.ins().fsub(zero, acc)
+            }
+        }
     }
 
     /// The integrators' inputs into `dx`: the tape's common case (`Ones`,
@@ -1062,8 +1149,7 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
         for (i, t) in ones.terms.iter().enumerate() {
             let v = self.get(t.slot);
             let gv = self.mul(t.gain, v);
-            let zero = self.b.ins().f64const(0.0);
-            let d = self.b.ins().fsub(zero, gv);
+            let d = self.input(i, gv);
             self.store_dx(i, d);
         }
         self.b.ins().jump(tail, &[]);
@@ -1090,13 +1176,13 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
                     self.sum_fused(&tape.deriv_terms[start as usize..end as usize])
                 }
             };
-            let zero = self.b.ins().f64const(0.0);
             let v = match operate {
                 Some(op) => {
-                    let d = self.b.ins().fsub(zero, acc);
+                    let d = self.input(i, acc);
+                    let zero = self.b.ins().f64const(0.0);
                     self.b.ins().select(op, d, zero)
                 }
-                None => zero,
+                None => self.b.ins().f64const(0.0),
             };
             self.store_dx(i, v);
         }

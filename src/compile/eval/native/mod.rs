@@ -1,9 +1,11 @@
-//! Native code for the plain machine's tape (the `native` feature, on by
-//! default): the tape compiled by Cranelift, once per program, into one
+//! Native code for the plain and the imperfect machine's tape (the
+//! `native` feature, on by default): the tape compiled by Cranelift, once per program, into one
 //! machine-code function that does exactly what `Program::eval` does on
 //! the tape when no comparator slides, in one call: the sliding check,
 //! the references and states into their slots, every instruction
-//! (`Tape::pass::<false, false>`), the integrators' inputs and (for
+//! (`Tape::pass::<false, false>`, or `<true, false>` on the imperfect
+//! machine, the noise filled for the evaluation's time first), the
+//! integrators' inputs and (for
 //! `eval`, not `eval_rates`) the guards (`Tape::guards`). Its buffers'
 //! lengths are asserted once, before the call. A slide is found by the
 //! code and handed back (nothing done): the two sides are two calls of
@@ -20,7 +22,7 @@
 //! instruction that computes it to those that read it (still stored into
 //! its slot: everything reads the signals after a pass).
 //!
-//! Which programs: those of the plain machine (no imperfections, not
+//! Which programs: those of the plain and the imperfect machine (not
 //! realistic) without high-gain amplifiers, every other instruction
 //! included. The others, and every program when Cranelift has no back end
 //! for the host or the feature is off, run on the tape: it stays the
@@ -68,10 +70,11 @@ impl PartialEq for Code {
 
 impl Code {
     /// The native code of `tape` (`prog`'s), if its machine is the plain
-    /// one, it has no high-gain amplifier, and the host has a back end.
+    /// or the imperfect one (not realistic), it has no high-gain
+    /// amplifier, and the host has a back end.
     pub(in crate::compile::eval) fn new(tape: &Tape, prog: &Program) -> Code {
-        let plain = prog.imperfect.is_none() && !prog.realistic && prog.high_gains.is_empty();
-        if !plain || !wanted() {
+        let generated = !prog.realistic && prog.high_gains.is_empty();
+        if !generated || !wanted() {
             return Code::default();
         }
         #[cfg(feature = "native")]
@@ -99,12 +102,13 @@ impl Code {
         }
     }
 
-    /// One evaluation of the plain machine, the whole of what
-    /// `Program::eval` does when no comparator slides, in one call: the
+    /// One evaluation, the whole of what `Program::eval` does when no
+    /// comparator slides, in one call: (on the imperfect machine the noise
+    /// at `ws.t` into `ws.noise`, unless it holds it, in Rust) the
     /// references and the states into `ws.sig`, every instruction, the
     /// integrators' inputs into `dx`, and (if `guards`) every switch's guard
     /// into `ws.guards`, each as the tape computes it
-    /// (`Tape::pass::<false, false>`, `Tape::guards`). `ws.fault` records a
+    /// (`Tape::pass::<false, false>` or `<true, false>`, `Tape::guards`). `ws.fault` records a
     /// domain fault, as the tape's; the caller clears it.
     ///
     /// [`Entry::Slides`] (nothing done) if a comparator slides: the caller
@@ -123,6 +127,11 @@ impl Code {
     ) -> Entry {
         #[cfg(feature = "native")]
         if let Some(j) = &self.jit {
+            if j.noisy {
+                if let Some(im) = &prog.imperfect {
+                    super::refresh_noise(im, ws.t, &mut ws.noise, &mut ws.noise_t);
+                }
+            }
             let out = guards.then_some(ws.guards.as_mut_slice());
             let flags = gen::SLIDES | u32::from(operate);
             let (sdot, alpha) = (ws.sdot, ws.alpha);
@@ -130,7 +139,7 @@ impl Code {
                 Some(prog),
                 x,
                 flags,
-                &ws.modes,
+                (&ws.modes, &ws.noise),
                 (alpha, sdot),
                 &mut ws.fault,
                 &mut ws.sig,
@@ -146,8 +155,9 @@ impl Code {
         Entry::Tape
     }
 
-    /// One pass of the plain machine (`Tape::pass::<false, false>`) with
-    /// the modes as they are (a sliding comparator's relays weighted by
+    /// One pass (`Tape::pass::<false, false>`, or `<true, false>` with the
+    /// imperfect machine's `noise`, filled for the pass's time) with the
+    /// modes as they are (a sliding comparator's relays weighted by
     /// `alpha`), or `false` (nothing done) if there is no native code or a
     /// buffer is shorter than the tape's: the caller runs the tape.
     #[inline]
@@ -156,7 +166,7 @@ impl Code {
         &self,
         x: &[f64],
         operate: bool,
-        modes: &[SwitchMode],
+        (modes, noise): (&[SwitchMode], &[f64]),
         alpha: f64,
         fault: &mut Option<EvalFault>,
         sig: &mut [f64],
@@ -169,7 +179,7 @@ impl Code {
                 None,
                 x,
                 flags,
-                modes,
+                (modes, noise),
                 (alpha, (0.0, 0.0)),
                 fault,
                 sig,
@@ -178,7 +188,7 @@ impl Code {
             );
             return r.is_some();
         }
-        let _ = (x, operate, modes, alpha, fault, sig, dx);
+        let _ = (x, operate, modes, noise, alpha, fault, sig, dx);
         false
     }
 }
@@ -208,7 +218,7 @@ impl gen::Jit {
         prog: Option<&Program>,
         x: &[f64],
         flags: u32,
-        modes: &[SwitchMode],
+        (modes, noise): (&[SwitchMode], &[f64]),
         (alpha, sdot): (f64, (f64, f64)),
         fault: &mut Option<EvalFault>,
         sig: &mut [f64],
@@ -224,7 +234,8 @@ impl gen::Jit {
             | (dx.len() < self.n_states)
             | (sig.len() < self.n_slots)
             | (modes.len() < self.n_switches)
-            | (n_out < self.n_switches);
+            | (n_out < self.n_switches)
+            | (self.noisy & (noise.len() < self.n_slots));
         if short || (!out.is_null() && prog.is_none()) {
             return None;
         }
@@ -232,10 +243,16 @@ impl gen::Jit {
             fault,
             prog: prog.map_or(std::ptr::null(), |p| p as *const Program),
             sdot: [sdot.0, sdot.1],
+            noise: if self.noisy {
+                noise.as_ptr()
+            } else {
+                std::ptr::null()
+            },
             flags,
         };
         // SAFETY: the code reads `x[..n_states]`, `modes[..n_switches]`,
-        // its own constants and `sig[..n_slots]`, writes `sig[..n_slots]`,
+        // its own constants, `sig[..n_slots]` and (the imperfect machine's)
+        // `noise[..n_slots]`, writes `sig[..n_slots]`,
         // `dx[..n_states]` and (when not null) `guards[..n_switches]`
         // (every index the tape names checked below those sizes by
         // `Tape::new`), `fault` through the fault helper, and hands `prog`
@@ -264,8 +281,8 @@ fn wanted() -> bool {
 }
 
 impl Program {
-    /// Whether this program's evaluations run native code (the plain
-    /// machine without high-gain amplifiers, built with the `native`
+    /// Whether this program's evaluations run native code (the plain or
+    /// the imperfect machine without high-gain amplifiers, built with the `native`
     /// feature on a host Cranelift compiles for) rather than the tape's
     /// interpreter. Either computes the same values to the bit.
     pub fn runs_native(&self) -> bool {
