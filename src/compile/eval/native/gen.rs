@@ -39,8 +39,9 @@ pub(super) struct Frame {
     pub(super) prog: *const Program,
     /// `Workspace::sdot`.
     pub(super) sdot: [f64; 2],
-    /// The imperfect machine's noise (`Workspace::noise`, filled for the
-    /// evaluation's time, `n_slots` long); null on the plain machine.
+    /// The noise (`Workspace::noise`, `n_slots` long on either machine,
+    /// filled for the evaluation's time): read by the imperfect machine's
+    /// code only.
     pub(super) noise: *const f64,
     /// `OPERATE` and `SLIDES`.
     pub(super) flags: u32,

@@ -127,10 +127,8 @@ impl Code {
     ) -> Entry {
         #[cfg(feature = "native")]
         if let Some(j) = &self.jit {
-            if j.noisy {
-                if let Some(im) = &prog.imperfect {
-                    super::refresh_noise(im, ws.t, &mut ws.noise, &mut ws.noise_t);
-                }
+            if j.noisy && ws.noise_t.to_bits() != ws.t.to_bits() {
+                fill_noise(prog, ws);
             }
             let out = guards.then_some(ws.guards.as_mut_slice());
             let flags = gen::SLIDES | u32::from(operate);
@@ -156,7 +154,8 @@ impl Code {
     }
 
     /// One pass (`Tape::pass::<false, false>`, or `<true, false>` with the
-    /// imperfect machine's `noise`, filled for the pass's time) with the
+    /// imperfect machine's `noise`, filled for the pass's time; `noise` is
+    /// the workspace's on either machine, `n_slots` long) with the
     /// modes as they are (a sliding comparator's relays weighted by
     /// `alpha`), or `false` (nothing done) if there is no native code or a
     /// buffer is shorter than the tape's: the caller runs the tape.
@@ -190,6 +189,16 @@ impl Code {
         }
         let _ = (x, operate, modes, noise, alpha, fault, sig, dx);
         false
+    }
+}
+
+/// The imperfect machine's noise at `ws.t` into `ws.noise` (out of line:
+/// the plain machine's entry stays small).
+#[cfg(feature = "native")]
+#[inline(never)]
+fn fill_noise(prog: &Program, ws: &mut Workspace) {
+    if let Some(im) = &prog.imperfect {
+        super::refresh_noise(im, ws.t, &mut ws.noise, &mut ws.noise_t);
     }
 }
 
@@ -235,7 +244,7 @@ impl gen::Jit {
             | (sig.len() < self.n_slots)
             | (modes.len() < self.n_switches)
             | (n_out < self.n_switches)
-            | (self.noisy & (noise.len() < self.n_slots));
+            | (noise.len() < self.n_slots);
         if short || (!out.is_null() && prog.is_none()) {
             return None;
         }
@@ -243,16 +252,12 @@ impl gen::Jit {
             fault,
             prog: prog.map_or(std::ptr::null(), |p| p as *const Program),
             sdot: [sdot.0, sdot.1],
-            noise: if self.noisy {
-                noise.as_ptr()
-            } else {
-                std::ptr::null()
-            },
+            noise: noise.as_ptr(),
             flags,
         };
         // SAFETY: the code reads `x[..n_states]`, `modes[..n_switches]`,
-        // its own constants, `sig[..n_slots]` and (the imperfect machine's)
-        // `noise[..n_slots]`, writes `sig[..n_slots]`,
+        // its own constants, `sig[..n_slots]` and (the imperfect machine's
+        // code) `noise[..n_slots]`, writes `sig[..n_slots]`,
         // `dx[..n_states]` and (when not null) `guards[..n_switches]`
         // (every index the tape names checked below those sizes by
         // `Tape::new`), `fault` through the fault helper, and hands `prog`

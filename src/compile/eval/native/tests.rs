@@ -390,9 +390,8 @@ fn a_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
     let prog = program_on(ELEMENTS, &plain_machine("Ideal"));
     let mut sig = vec![0.0; prog.names.len()];
     let mut dx = vec![0.0; 2];
-    let modes = prog.workspace().modes;
-    // the plain machine's code reads no noise: any buffer does
-    let bufs = (modes.as_slice(), &[][..]);
+    let (modes, noise) = (prog.workspace().modes, prog.workspace().noise);
+    let bufs = (modes.as_slice(), noise.as_slice());
     let mut fault = None;
     // three states, two derivatives: the tape's `zip` semantics, not the code's
     assert!(!prog.tape.native.pass(
