@@ -197,7 +197,8 @@ pub(in crate::compile) struct Tape {
     pub(super) errors: Option<Errors>,
     /// The relays' hysteresis, volts (0 on the ideal machine).
     pub(super) hysteresis: f64,
-    /// The plain machine's pass and guards as native code, if any.
+    /// The pass and guards as native code, if the program has it
+    /// (`native`: the plain and the imperfect machine).
     pub(super) native: super::native::Code,
 }
 

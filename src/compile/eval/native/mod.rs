@@ -1,7 +1,8 @@
-//! Native code for the plain machine's tape (the `native` feature, on by
-//! default): the tape's pass and guards compiled by Cranelift, once per
-//! program, into two machine-code functions that do exactly what
-//! `Tape::pass::<false, false>` and `Tape::guards` do.
+//! Native code for the tape of the plain and the imperfect machine (the
+//! `native` feature, on by default): the tape's pass and guards compiled
+//! by Cranelift, once per program, into two machine-code functions that do
+//! exactly what `Tape::pass::<false, false>` (or `::<true, false>`) and
+//! `Tape::guards` do.
 //!
 //! Bit for bit the tape's: every value is the same operation on the same
 //! operands in the same order (sums left to right, no fused multiply-add:
@@ -13,11 +14,18 @@
 //! instruction that computes it to those that read it (still stored into
 //! its slot: everything reads the signals after a pass).
 //!
-//! Which programs: those of the plain machine (no imperfections, not
-//! realistic) without high-gain amplifiers, every other instruction
-//! included. The others, and every program when Cranelift has no back end
-//! for the host or the feature is off, run on the tape: it stays the
-//! reference and the fallback.
+//! Which programs: those of a machine that does not saturate (not
+//! realistic) without high-gain amplifiers, every instruction included.
+//! On the imperfect machine the code adds the errors the tape adds, in its
+//! order: each amplifier's output `v + o + n` (a function generator's
+//! `v·g + o + n`, a multiplier's square law first), an integrator's output
+//! `x + (o + n)` and its input `drift − gain·acc`, each error a constant of
+//! the code but the noise, read from the workspace's buffer, which the
+//! evaluator fills for the pass's time before the call (as for the tape:
+//! the fill is not generated). The others (realistic machines, high-gain
+//! amplifiers), and every program when Cranelift has no back end for the
+//! host or the feature is off, run on the tape: it stays the reference and
+//! the fallback, whole programs at a time.
 //!
 //! `ANACOMP_NATIVE=off` in the environment keeps every program made
 //! meanwhile on the tape; `ANACOMP_JIT_DUMP=1` prints each pass's machine
