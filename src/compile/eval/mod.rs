@@ -330,16 +330,30 @@ impl Program {
                     tape.pass::<false, false>(self, x, operate, p, sig, dx)
                 }
             }
-            (true, false) => {
-                if !tape
-                    .native
-                    .pass_noisy(x, operate, p.modes, p.alpha, p.noise, p.fault, sig, dx)
-                {
-                    tape.pass::<true, false>(self, x, operate, p, sig, dx)
-                }
-            }
-            (false, true) => tape.pass::<false, true>(self, x, operate, p, sig, dx),
-            (true, true) => tape.pass::<true, true>(self, x, operate, p, sig, dx),
+            (true, false) => self.pass_on::<true, false>(x, operate, p, sig, dx),
+            (false, true) => self.pass_on::<false, true>(x, operate, p, sig, dx),
+            (true, true) => self.pass_on::<true, true>(x, operate, p, sig, dx),
+        }
+    }
+}
+
+impl Program {
+    /// One pass of the machine `(IMP, SAT)` (not the plain one): native
+    /// code where the program has it (`native/`), else the tape.
+    #[inline(always)]
+    fn pass_on<const IMP: bool, const SAT: bool>(
+        &self,
+        x: &[f64],
+        operate: bool,
+        p: &mut Pass,
+        sig: &mut [f64],
+        dx: &mut [f64],
+    ) {
+        let native = self.tape.native.pass_on::<IMP, SAT>(
+            x, operate, p.modes, p.alpha, p.noise, p.clipped, p.fault, sig, dx,
+        );
+        if !native {
+            self.tape.pass::<IMP, SAT>(self, x, operate, p, sig, dx);
         }
     }
 }

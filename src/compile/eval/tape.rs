@@ -198,7 +198,7 @@ pub(in crate::compile) struct Tape {
     /// The relays' hysteresis, volts (0 on the ideal machine).
     pub(super) hysteresis: f64,
     /// The pass and guards as native code, if the program has it
-    /// (`native`: the plain and the imperfect machine).
+    /// (`native`: no high-gain amplifier).
     pub(super) native: super::native::Code,
 }
 

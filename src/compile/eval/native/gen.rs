@@ -16,9 +16,10 @@ use cranelift_jit::{JITBuilder, JITModule};
 use cranelift_module::{default_libcall_names, DataDescription, Linkage, Module};
 use std::collections::HashMap;
 
-/// The pass: `(x, sig, dx, modes, alpha, fault, operate, noise)`; `noise`
-/// is read by an imperfect machine's code only (the plain machine's may
-/// be passed null).
+/// The pass: `(x, sig, dx, modes, alpha, fault, operate, noise,
+/// clipped)`; `noise` is read by an imperfect machine's code only,
+/// `clipped` written by a realistic machine's only (the others' may be
+/// passed null).
 pub(super) type PassFn = unsafe extern "C" fn(
     *const f64,
     *mut f64,
@@ -28,6 +29,7 @@ pub(super) type PassFn = unsafe extern "C" fn(
     *mut Option<EvalFault>,
     u32,
     *const f64,
+    *mut bool,
 );
 
 /// The guards: `(prog, sig, n_sig, modes, sdot.0, sdot.1, guards)`.
@@ -43,9 +45,10 @@ pub(in crate::compile::eval) struct Jit {
     pub(super) n_slots: usize,
     pub(super) n_switches: usize,
     pub(super) n_states: usize,
-    /// Whether the pass is the imperfect machine's (`Tape::pass::<true,
-    /// false>`, reading the noise), not the plain one's.
-    pub(super) noisy: bool,
+    /// The machine the pass is `Tape::pass::<IMP, SAT>` of: `IMP`, the
+    /// imperfect machine's (reading the noise), and `SAT`, a realistic
+    /// one's (writing the limits' flags).
+    pub(super) machine: (bool, bool),
 }
 
 // SAFETY: after `finalize_definitions` the module's memory is only executed
@@ -78,8 +81,9 @@ pub(super) fn tag(m: SwitchMode) -> u8 {
 
 const _: () = assert!(std::mem::size_of::<SwitchMode>() == 2);
 
-/// Compile `tape`, or why Cranelift cannot (no back end for this host).
-pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
+/// Compile `tape` (of a realistic machine if `sat`: its amplifiers
+/// saturate), or why Cranelift cannot (no back end for this host).
+pub(super) fn compile(tape: &Tape, sat: bool) -> Result<Jit, String> {
     let mut flags = settings::builder();
     let set = |f: &mut settings::Builder, k: &str, v: &str| {
         f.set(k, v).map_err(|e| format!("cranelift flag {k}: {e}"))
@@ -121,7 +125,7 @@ pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
 
     // the pass
     let mut s = Signature::new(cc);
-    for t in [ptr, ptr, ptr, ptr, types::F64, ptr, types::I32, ptr] {
+    for t in [ptr, ptr, ptr, ptr, types::F64, ptr, types::I32, ptr, ptr] {
         s.params.push(AbiParam::new(t));
     }
     ctx.func.signature = s.clone();
@@ -132,7 +136,7 @@ pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
         let refs = Helpers::declare(&mut module, &mut ctx.func, cc, ptr)?;
         let gv = module.declare_data_in_func(data, &mut ctx.func);
         let b = FunctionBuilder::new(&mut ctx.func, &mut fbc);
-        PassGen::new(b, tape, refs, ptr, gv, &mut table).emit();
+        PassGen::new(b, tape, sat, refs, ptr, gv, &mut table).emit();
     }
     if dump {
         ctx.set_disasm(true);
@@ -183,7 +187,7 @@ pub(super) fn compile(tape: &Tape) -> Result<Jit, String> {
         n_slots: tape.n_slots,
         n_switches: tape.n_switches,
         n_states: tape.states.len(),
-        noisy: tape.errors.is_some(),
+        machine: (tape.errors.is_some(), sat),
     })
 }
 
@@ -525,12 +529,16 @@ struct PassGen<'a, 'b, 't> {
     /// The imperfect machine's errors (the tape's), and its noise buffer
     /// (`n_slots` long): `None` on the plain machine.
     imp: Option<(&'a Errors, Value)>,
+    /// A realistic machine's flags of the limits (`n_slots` long): `None`
+    /// on a machine that does not saturate.
+    clipped: Option<Value>,
 }
 
 impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
     fn new(
         mut b: FunctionBuilder<'b>,
         tape: &'a Tape,
+        sat: bool,
         h: Helpers,
         ptr: Type,
         gv: GlobalValue,
@@ -561,6 +569,7 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             fault: p[5],
             operate: p[6],
             imp: tape.errors.as_ref().map(|e| (e, p[7])),
+            clipped: sat.then_some(p[8]),
         }
     }
 
@@ -714,6 +723,7 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
                 }
                 None => v,
             };
+            let v = self.limit(slot, v);
             self.set(slot, v);
         }
         for &(slot, v) in &tape.consts {
@@ -942,7 +952,7 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
     /// it is. On the plain machine, `v`.
     fn finish(&mut self, ins: &Ins, out: Slot, v: Value) -> Value {
         let Some((e, noise)) = self.imp else {
-            return v;
+            return self.limit(out, v);
         };
         let o = out as usize;
         let v = match *ins {
@@ -968,7 +978,64 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
         let k = self.f(e.offset[o]);
         let n = self.b.ins().load(types::F64, mem(), noise, off(out));
         let v = self.b.ins().fadd(v, k);
-        self.b.ins().fadd(v, n)
+        let v = self.b.ins().fadd(v, n);
+        self.limit(out, v)
+    }
+
+    /// `Post::limit`: on a realistic machine an amplifier's value `v`
+    /// limited to ±reference (`f64::clamp`: below the lower bound, the
+    /// bound; then above the upper, the bound; a NaN as it is), its flag
+    /// set to whether the limit acts (`|v| > ref`); anything else, `v`.
+    fn limit(&mut self, out: Slot, v: Value) -> Value {
+        let Some(clipped) = self.clipped else {
+            return v;
+        };
+        if !self.tape.amp[out as usize] {
+            return v;
+        }
+        let r = self.f(self.tape.reference);
+        let m = self.f(-self.tape.reference);
+        let a = self.b.ins().fabs(v);
+        let over = self.b.ins().fcmp(FloatCC::GreaterThan, a, r);
+        self.store_flag(clipped, out, over);
+        let below = self.b.ins().fcmp(FloatCC::LessThan, v, m);
+        let v = self.b.ins().select(below, m, v);
+        let above = self.b.ins().fcmp(FloatCC::GreaterThan, v, r);
+        self.b.ins().select(above, r, v)
+    }
+
+    /// `clipped[out] = flag` (a `bool`: one byte, 0 or 1, as `fcmp` and
+    /// `bor` of them give).
+    fn store_flag(&mut self, clipped: Value, out: Slot, flag: Value) {
+        let o = i32::try_from(out as usize).expect("slots fit 2 GiB");
+        self.b.ins().store(mem(), flag, clipped, o);
+    }
+
+    /// Integrator `i`'s input `v` on a realistic machine: 0 if the
+    /// integrator holds the reference and `v` would drive it on (`x ≥ ref`
+    /// and `v > 0`, or `x ≤ −ref` and `v < 0`, its state `x` as the pass
+    /// was given it), its flag then set; anything else, `v`.
+    fn hold(&mut self, i: usize, v: Value) -> Value {
+        let Some(clipped) = self.clipped else {
+            return v;
+        };
+        let o = i32::try_from(i * 8).expect("states fit 2 GiB");
+        let x = self.b.ins().load(types::F64, mem(), self.x, o);
+        let (r, m) = (self.f(self.tape.reference), self.f(-self.tape.reference));
+        let zero = self.b.ins().f64const(0.0);
+        let top = self.b.ins().fcmp(FloatCC::GreaterThanOrEqual, x, r);
+        let up = self.b.ins().fcmp(FloatCC::GreaterThan, v, zero);
+        let bottom = self.b.ins().fcmp(FloatCC::LessThanOrEqual, x, m);
+        let down = self.b.ins().fcmp(FloatCC::LessThan, v, zero);
+        let a = self.b.ins().band(top, up);
+        let b = self.b.ins().band(bottom, down);
+        let held = self.b.ins().bor(a, b);
+        let slot = self.tape.states[i];
+        let so = i32::try_from(slot as usize).expect("slots fit 2 GiB");
+        let was = self.b.ins().load(types::I8, mem(), clipped, so);
+        let flag = self.b.ins().bor(was, held);
+        self.store_flag(clipped, slot, flag);
+        self.b.ins().select(held, zero, v)
     }
 
     /// Integrator `i`'s input from its junction's sum `acc`, when
@@ -993,7 +1060,14 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
     /// when operating) or its loop over `Deriv`.
     fn derivs(&mut self) {
         let tape = self.tape;
-        let Some(ones) = &tape.deriv_ones else {
+        // the tape's one-term loop serves the plain machine and the
+        // imperfect one, saturating or not; a realistic machine without
+        // imperfections takes the general loop
+        let ones = match (&tape.deriv_ones, self.imp, self.clipped) {
+            (Some(_), None, Some(_)) => None,
+            (ones, ..) => ones.as_ref(),
+        };
+        let Some(ones) = ones else {
             let operate = self.operate;
             self.deriv_loop(Some(operate));
             self.b.ins().return_(&[]);
@@ -1012,6 +1086,7 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             let v = self.get(t.slot);
             let gv = self.mul(t.gain, v);
             let d = self.input(i, gv);
+            let d = self.hold(i, d);
             self.store_dx(i, d);
         }
         self.b.ins().return_(&[]);
@@ -1042,7 +1117,8 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
                 Some(op) => {
                     let d = self.input(i, acc);
                     let zero = self.b.ins().f64const(0.0);
-                    self.b.ins().select(op, d, zero)
+                    let d = self.b.ins().select(op, d, zero);
+                    self.hold(i, d)
                 }
                 None => self.b.ins().f64const(0.0),
             };

@@ -14,18 +14,20 @@
 //! instruction that computes it to those that read it (still stored into
 //! its slot: everything reads the signals after a pass).
 //!
-//! Which programs: those of a machine that does not saturate (not
-//! realistic) without high-gain amplifiers, every instruction included.
+//! Which programs: those without high-gain amplifiers, on every machine,
+//! every instruction included.
 //! On the imperfect machine the code adds the errors the tape adds, in its
 //! order: each amplifier's output `v + o + n` (a function generator's
 //! `v·g + o + n`, a multiplier's square law first), an integrator's output
 //! `x + (o + n)` and its input `drift − gain·acc`, each error a constant of
 //! the code but the noise, read from the workspace's buffer, which the
 //! evaluator fills for the pass's time before the call (as for the tape:
-//! the fill is not generated). The others (realistic machines, high-gain
-//! amplifiers), and every program when Cranelift has no back end for the
-//! host or the feature is off, run on the tape: it stays the reference and
-//! the fallback, whole programs at a time.
+//! the fill is not generated). On a realistic machine it limits each
+//! amplifier's output and holds an integrator at the reference as the tape
+//! does, writing the same flags. Programs with high-gain amplifiers, and
+//! every program when Cranelift has no back end for the host or the
+//! feature is off, run on the tape: it stays the reference and the
+//! fallback, whole programs at a time.
 //!
 //! `ANACOMP_NATIVE=off` in the environment keeps every program made
 //! meanwhile on the tape; `ANACOMP_JIT_DUMP=1` prints each pass's machine
@@ -67,18 +69,18 @@ impl PartialEq for Code {
 }
 
 impl Code {
-    /// The native code of `tape` (`prog`'s), if its machine is the plain
-    /// or the imperfect one (not realistic), it has no high-gain
-    /// amplifier, and the host has a back end.
+    /// The native code of `tape` (`prog`'s), if it has no high-gain
+    /// amplifier and the host has a back end.
     pub(in crate::compile::eval) fn new(tape: &Tape, prog: &Program) -> Code {
-        let generated = !prog.realistic && prog.high_gains.is_empty();
-        if !generated || !wanted() {
+        if !prog.high_gains.is_empty() || !wanted() {
             return Code::default();
         }
         #[cfg(feature = "native")]
         {
             Code {
-                jit: gen::compile(tape).ok().map(std::sync::Arc::new),
+                jit: gen::compile(tape, prog.realistic)
+                    .ok()
+                    .map(std::sync::Arc::new),
             }
         }
         #[cfg(not(feature = "native"))]
@@ -117,7 +119,7 @@ impl Code {
     ) -> bool {
         #[cfg(feature = "native")]
         if let Some(j) = &self.jit {
-            if j.noisy
+            if j.machine != (false, false)
                 || x.len() < j.n_states
                 || dx.len() < j.n_states
                 || sig.len() < j.n_slots
@@ -141,6 +143,7 @@ impl Code {
                     fault,
                     u32::from(operate),
                     std::ptr::null(),
+                    std::ptr::null_mut(),
                 )
             };
             return true;
@@ -149,35 +152,41 @@ impl Code {
         false
     }
 
-    /// One pass of the imperfect machine (`Tape::pass::<true, false>`)
+    /// One pass of the machine `(IMP, SAT)` (`Tape::pass::<IMP, SAT>`)
     /// with the noise `noise` (the workspace's, filled for the pass's
-    /// time), or `false` (nothing done) as for [`Code::pass`].
+    /// time; read with `IMP`) and the limits' flags `clipped` (written with
+    /// `SAT`), or `false` (nothing done) if the code is another machine's
+    /// or as for [`Code::pass`].
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    pub(in crate::compile::eval) fn pass_noisy(
+    pub(in crate::compile::eval) fn pass_on<const IMP: bool, const SAT: bool>(
         &self,
         x: &[f64],
         operate: bool,
         modes: &[SwitchMode],
         alpha: f64,
         noise: &[f64],
+        clipped: &mut [bool],
         fault: &mut Option<EvalFault>,
         sig: &mut [f64],
         dx: &mut [f64],
     ) -> bool {
         #[cfg(feature = "native")]
         if let Some(j) = &self.jit {
-            if !j.noisy
+            if j.machine != (IMP, SAT)
                 || x.len() < j.n_states
                 || dx.len() < j.n_states
                 || sig.len() < j.n_slots
-                || noise.len() < j.n_slots
+                || (IMP && noise.len() < j.n_slots)
+                || (SAT && clipped.len() < j.n_slots)
                 || modes.len() < j.n_switches
             {
                 return false;
             }
             // SAFETY: as in `pass`, and the code reads `noise[..n_slots]`
-            // (checked just above).
+            // with `IMP` and writes `clipped[..n_slots]` with `SAT`
+            // (checked just above; the code of a machine without them
+            // touches neither).
             unsafe {
                 (j.pass)(
                     x.as_ptr(),
@@ -188,11 +197,12 @@ impl Code {
                     fault,
                     u32::from(operate),
                     noise.as_ptr(),
+                    clipped.as_mut_ptr(),
                 )
             };
             return true;
         }
-        let _ = (x, operate, modes, alpha, noise, fault, sig, dx);
+        let _ = (x, operate, modes, alpha, noise, clipped, fault, sig, dx);
         false
     }
 

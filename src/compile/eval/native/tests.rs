@@ -26,12 +26,13 @@ fn random_mode(kind: &SwitchKind, rng: &mut Lcg) -> SwitchMode {
 }
 
 /// One pass of `prog`'s native code, as the evaluator calls it for its
-/// machine (the imperfect one's with the workspace's noise): whether it
-/// ran.
+/// machine (the imperfect one's with the workspace's noise, a realistic
+/// one's with its limits' flags): whether it ran.
 #[allow(clippy::too_many_arguments)]
 fn native_pass(
     prog: &Program,
     noise: &[f64],
+    clipped: &mut [bool],
     x: &[f64],
     operate: bool,
     modes: &[SwitchMode],
@@ -41,14 +42,21 @@ fn native_pass(
     dx: &mut [f64],
 ) -> bool {
     let code = &prog.tape.native;
-    match prog.imperfect {
-        Some(_) => code.pass_noisy(x, operate, modes, alpha, noise, fault, sig, dx),
-        None => code.pass(x, operate, modes, alpha, fault, sig, dx),
+    let (n, c) = (noise, clipped);
+    match (prog.imperfect.is_some(), prog.realistic) {
+        (false, false) => code.pass(x, operate, modes, alpha, fault, sig, dx),
+        (true, false) => {
+            code.pass_on::<true, false>(x, operate, modes, alpha, n, c, fault, sig, dx)
+        }
+        (false, true) => {
+            code.pass_on::<false, true>(x, operate, modes, alpha, n, c, fault, sig, dx)
+        }
+        (true, true) => code.pass_on::<true, true>(x, operate, modes, alpha, n, c, fault, sig, dx),
     }
 }
 
-/// The tape's pass for `prog`'s machine (plain or imperfect, never
-/// realistic: neither has native code).
+/// The tape's pass for `prog`'s machine, into `sig` and `dx` (the limits'
+/// flags into `ws.clipped`).
 fn tape_pass(
     prog: &Program,
     x: &[f64],
@@ -57,21 +65,20 @@ fn tape_pass(
     sig: &mut [f64],
     dx: &mut [f64],
 ) {
-    assert!(!prog.realistic);
-    match prog.imperfect {
-        Some(_) => prog
-            .tape
-            .pass::<true, false>(prog, x, operate, &mut ws.pass(), sig, dx),
-        None => prog
-            .tape
-            .pass::<false, false>(prog, x, operate, &mut ws.pass(), sig, dx),
+    let (tape, p) = (&prog.tape, &mut ws.pass());
+    match (prog.imperfect.is_some(), prog.realistic) {
+        (false, false) => tape.pass::<false, false>(prog, x, operate, p, sig, dx),
+        (true, false) => tape.pass::<true, false>(prog, x, operate, p, sig, dx),
+        (false, true) => tape.pass::<false, true>(prog, x, operate, p, sig, dx),
+        (true, true) => tape.pass::<true, true>(prog, x, operate, p, sig, dx),
     }
 }
 
 /// The native pass and guards against the tape's at `states` random
 /// states (on the imperfect machine, each at a random time, its noise
-/// filled as the evaluator fills it); returns how many passes faulted (so
-/// a caller can see the fault path taken).
+/// filled as the evaluator fills it; on a realistic one, the limits'
+/// flags too); returns how many passes faulted (so a caller can see the
+/// fault path taken).
 fn native_is_the_tape(prog: &Program, states: usize) -> usize {
     assert!(prog.runs_native(), "the machine runs native code");
     let tape = &prog.tape;
@@ -105,6 +112,9 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
             s[1] = -prog.reference;
         }
         let (mut dx_t, mut dx_n) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+        // and the flags: a flag the pass does not write stays as it was
+        let mut clipped: Vec<bool> = (0..slots).map(|_| rng.next() > 0.0).collect();
+        ws.clipped.clone_from(&clipped);
         ws.modes.clone_from(&modes);
         ws.alpha = alpha;
         ws.fault = None;
@@ -120,6 +130,7 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
         assert!(native_pass(
             prog,
             &ws.noise,
+            &mut clipped,
             &x,
             operate,
             &modes,
@@ -129,6 +140,7 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
             &mut dx_n
         ));
         assert_eq!(fault_n, fault_t, "state {k}: faults");
+        assert_eq!(clipped, ws.clipped, "state {k}: limits' flags");
         assert_eq!(bits(&sig_n), bits(&sig_t), "state {k}: signals");
         assert_eq!(bits(&dx_n), bits(&dx_t), "state {k}: derivatives");
         faults += usize::from(fault_t.is_some());
@@ -151,10 +163,9 @@ fn the_native_code_computes_every_element_as_the_tape() {
 }
 
 /// The every-element patch on the imperfect machine of `seed` (loud
-/// errors, `hysteresis` volts on the relays).
-fn imperfect_on(seed: u64, hysteresis: f64) -> Program {
-    let machine =
-        imperfect_machine(hysteresis, "Ideal").replace("seed: 5", &format!("seed: {seed}"));
+/// errors, `hysteresis` volts on the relays) of `model`.
+fn imperfect_on(seed: u64, hysteresis: f64, model: &str) -> Program {
+    let machine = imperfect_machine(hysteresis, model).replace("seed: 5", &format!("seed: {seed}"));
     assert!(machine.contains(&format!("seed: {seed},")), "{machine}");
     program_on(ELEMENTS, &machine)
 }
@@ -162,9 +173,43 @@ fn imperfect_on(seed: u64, hysteresis: f64) -> Program {
 #[test]
 fn the_native_code_computes_every_element_as_the_tape_on_the_imperfect_machine() {
     for (seed, hysteresis) in [(5, 0.0), (0, 0.01), (17, 0.05), (123_456, 0.0)] {
-        let prog = imperfect_on(seed, hysteresis);
+        let prog = imperfect_on(seed, hysteresis, "Ideal");
         let faults = native_is_the_tape(&prog, 1000);
         assert!(faults > 50, "seed {seed}: {faults} faulted passes");
+    }
+}
+
+#[test]
+fn the_native_code_computes_every_element_as_the_tape_on_realistic_machines() {
+    // reference 1 and states up to ±6: amplifiers limited, integrators
+    // held at the reference in both directions, and neither
+    let mut progs = vec![program_on(ELEMENTS, &plain_machine("Realistic"))];
+    progs.extend([(5, 0.0), (9, 0.02)].map(|(s, h)| imperfect_on(s, h, "Realistic")));
+    for prog in &progs {
+        assert!(prog.realistic);
+        let faults = native_is_the_tape(prog, 1000);
+        assert!(faults > 50, "{faults} faulted passes");
+        // the limits act, and not everywhere
+        let mut ws = prog.workspace();
+        let mut dx = vec![0.0; prog.n_states()];
+        let (mut limited, mut held) = (0, 0);
+        let mut rng = Lcg(3);
+        let states: Vec<usize> = prog.integrators.iter().map(|g| g.out as usize).collect();
+        for _ in 0..200 {
+            let x: Vec<f64> = (0..prog.n_states()).map(|_| rng.next() * 1.5).collect();
+            ws.t = rng.next() + 2.0;
+            prog.eval(&x, true, &mut ws, &mut dx);
+            let at_ref = |i: usize| x[i].abs() >= prog.reference;
+            held += (0..x.len())
+                .filter(|&i| at_ref(i) && dx[i] == 0.0 && ws.clipped[states[i]])
+                .count();
+            limited += ws.clipped.iter().filter(|&&c| c).count();
+        }
+        let all = 200 * prog.names.len();
+        assert!(
+            held > 20 && limited > 200 && limited < all,
+            "{held} held, {limited} limited"
+        );
     }
 }
 
@@ -174,7 +219,7 @@ fn the_imperfect_machines_errors_reach_the_native_signals() {
     // imperfect machine differ from the plain machine's wherever it has an
     // error, and equal them where it has none
     let plain = program_on(ELEMENTS, &plain_machine("Ideal"));
-    let imp = imperfect_on(5, 0.0);
+    let imp = imperfect_on(5, 0.0, "Ideal");
     let run = |prog: &Program| {
         let mut ws = prog.workspace();
         if let Some(im) = &prog.imperfect {
@@ -185,8 +230,10 @@ fn the_imperfect_machines_errors_reach_the_native_signals() {
         sig[1] = -prog.reference;
         let mut fault = None;
         let x = [0.3, -0.2, 0.1];
+        let modes = ws.modes.clone();
+        let c = &mut ws.clipped;
         assert!(native_pass(
-            prog, &ws.noise, &x, true, &ws.modes, 0.5, &mut fault, &mut sig, &mut dx
+            prog, &ws.noise, c, &x, true, &modes, 0.5, &mut fault, &mut sig, &mut dx
         ));
         (sig, dx)
     };
@@ -226,9 +273,9 @@ fn the_native_code_computes_every_bundled_patch_as_the_tape() {
                 native += 1;
                 imperfect += usize::from(prog.imperfect.is_some());
             } else {
-                // only a machine the tape alone serves keeps it
+                // only high-gain amplifiers keep the tape
                 assert!(
-                    prog.realistic || !prog.high_gains.is_empty(),
+                    !prog.high_gains.is_empty(),
                     "{} (seed {seed:?})",
                     path.display()
                 );
@@ -258,7 +305,7 @@ fn signed_zeros_and_nans_take_the_tapes_path() {
     // both signs, infinities and a NaN, on the plain machine and on the
     // imperfect one (with and without its noise)
     signed_zeros_and_nans(&program_on(ELEMENTS, &plain_machine("Ideal")), None);
-    let imp = imperfect_on(3, 0.0);
+    let imp = imperfect_on(3, 0.0, "Ideal");
     signed_zeros_and_nans(&imp, None);
     signed_zeros_and_nans(&imp, Some(0.75));
 }
@@ -291,9 +338,12 @@ fn signed_zeros_and_nans(prog: &Program, t: Option<f64>) {
                 tape_pass(prog, &x, true, &mut ws, &mut sig_t, &mut dx_t);
                 let mut fault = None;
                 let modes = ws.modes.clone();
+                let mut c = ws.clipped.clone();
                 assert!(native_pass(
-                    prog, &ws.noise, &x, true, &modes, 0.5, &mut fault, &mut sig_n, &mut dx_n
+                    prog, &ws.noise, &mut c, &x, true, &modes, 0.5, &mut fault, &mut sig_n,
+                    &mut dx_n
                 ));
+                assert_eq!(c, ws.clipped, "{x:?}");
                 assert_eq!(nan_bits(&sig_n), nan_bits(&sig_t), "{x:?}");
                 assert_eq!(nan_bits(&dx_n), nan_bits(&dx_t), "{x:?}");
                 assert_eq!(format!("{fault:?}"), format!("{:?}", ws.fault), "{x:?}");
@@ -302,19 +352,53 @@ fn signed_zeros_and_nans(prog: &Program, t: Option<f64>) {
     }
 }
 
-#[test]
-fn realistic_machines_and_high_gain_amplifiers_keep_the_tape() {
-    assert!(program_on(ELEMENTS, &plain_machine("Ideal")).runs_native());
-    assert!(program_on(ELEMENTS, &imperfect_machine(0.0, "Ideal")).runs_native());
-    for machine in [
+/// The four machines of the every-element patch.
+fn machines() -> [String; 4] {
+    [
+        plain_machine("Ideal"),
         plain_machine("Realistic"),
+        imperfect_machine(0.0, "Ideal"),
         imperfect_machine(1e-3, "Realistic"),
-    ] {
-        let prog = program_on(ELEMENTS, &machine);
-        assert!(!prog.runs_native(), "{machine}");
-    }
-    for machine in [plain_machine("Ideal"), imperfect_machine(0.0, "Ideal")] {
+    ]
+}
+
+#[test]
+fn high_gain_amplifiers_keep_the_tape_on_every_machine() {
+    for machine in machines() {
+        assert!(program_on(ELEMENTS, &machine).runs_native(), "{machine}");
         assert!(!program_on(HIGH_GAIN, &machine).runs_native(), "{machine}");
+    }
+}
+
+#[test]
+fn each_machines_code_runs_as_its_own_only() {
+    // a plain machine's code takes no noise nor flags, and an imperfect or
+    // realistic machine's never runs without them
+    let x = [0.1, 0.2, 0.3];
+    for machine in machines() {
+        let prog = program_on(ELEMENTS, &machine);
+        let mut ws = prog.workspace();
+        let (mut sig, mut dx) = (vec![0.0; prog.names.len()], [0.0; 3]);
+        let (noise, modes, mut fault) = (ws.noise.clone(), ws.modes.clone(), None);
+        let c = &mut ws.clipped;
+        let code = &prog.tape.native;
+        let ran = [
+            code.pass(&x, true, &modes, 0.0, &mut fault, &mut sig, &mut dx),
+            code.pass_on::<true, false>(
+                &x, true, &modes, 0.0, &noise, c, &mut fault, &mut sig, &mut dx,
+            ),
+            code.pass_on::<false, true>(
+                &x, true, &modes, 0.0, &noise, c, &mut fault, &mut sig, &mut dx,
+            ),
+            code.pass_on::<true, true>(
+                &x, true, &modes, 0.0, &noise, c, &mut fault, &mut sig, &mut dx,
+            ),
+        ];
+        let own = 2 * usize::from(prog.imperfect.is_some()) + usize::from(prog.realistic);
+        let own = [0, 2, 1, 3][own];
+        for (k, r) in ran.iter().enumerate() {
+            assert_eq!(*r, k == own, "{machine}: pass {k}");
+        }
     }
 }
 
@@ -382,50 +466,30 @@ fn a_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
         &mut sig,
         &mut [0.0; 3]
     ));
-    // the plain machine's code takes no noise
-    let noise = prog.workspace().noise;
-    assert!(!prog.tape.native.pass_noisy(
-        &[0.1, 0.2, 0.3],
-        true,
-        &modes,
-        0.0,
-        &noise,
-        &mut fault,
-        &mut sig,
-        &mut [0.0; 3]
-    ));
 }
 
 #[test]
-fn a_noise_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
-    let prog = imperfect_on(5, 0.0);
-    let mut sig = vec![0.0; prog.names.len()];
+fn a_noise_or_flags_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
+    let prog = imperfect_on(5, 0.0, "Realistic");
+    let n = prog.names.len();
+    let mut sig = vec![0.0; n];
     let ws = prog.workspace();
     let mut fault = None;
     let x = [0.1, 0.2, 0.3];
-    let short = &ws.noise[..prog.names.len() - 1];
-    let mut pass = |noise: &[f64], sig: &mut [f64]| {
-        prog.tape.native.pass_noisy(
+    let mut pass = |noise: &[f64], clipped: &mut [bool], sig: &mut [f64]| {
+        prog.tape.native.pass_on::<true, true>(
             &x,
             true,
             &ws.modes,
             0.0,
             noise,
+            clipped,
             &mut fault,
             sig,
             &mut [0.0; 3],
         )
     };
-    assert!(!pass(short, &mut sig));
-    assert!(pass(&ws.noise, &mut sig));
-    // and the imperfect machine's code never runs as the plain one's
-    assert!(!prog.tape.native.pass(
-        &x,
-        true,
-        &ws.modes,
-        0.0,
-        &mut fault,
-        &mut sig,
-        &mut [0.0; 3]
-    ));
+    assert!(!pass(&ws.noise[..n - 1], &mut vec![false; n], &mut sig));
+    assert!(!pass(&ws.noise, &mut vec![false; n - 1], &mut sig));
+    assert!(pass(&ws.noise, &mut vec![false; n], &mut sig));
 }
