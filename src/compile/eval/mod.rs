@@ -338,22 +338,16 @@ impl Program {
         }
         let tape = &self.tape;
         // native code where the program has it (`native/`)
-        let native = |p: &mut Pass, sig: &mut [f64], dx: &mut [f64]| {
-            let bufs = (p.modes, &*p.noise);
-            tape.native
-                .pass(x, operate, bufs, p.alpha, p.fault, sig, dx)
-        };
+        let bufs = (p.modes, &*p.noise, &mut *p.clipped);
+        if tape
+            .native
+            .pass(x, operate, bufs, p.alpha, p.fault, sig, dx)
+        {
+            return;
+        }
         match (self.imperfect.is_some(), self.realistic) {
-            (false, false) => {
-                if !native(p, sig, dx) {
-                    tape.pass::<false, false>(self, x, operate, p, sig, dx)
-                }
-            }
-            (true, false) => {
-                if !native(p, sig, dx) {
-                    tape.pass::<true, false>(self, x, operate, p, sig, dx)
-                }
-            }
+            (false, false) => tape.pass::<false, false>(self, x, operate, p, sig, dx),
+            (true, false) => tape.pass::<true, false>(self, x, operate, p, sig, dx),
             (false, true) => tape.pass::<false, true>(self, x, operate, p, sig, dx),
             (true, true) => tape.pass::<true, true>(self, x, operate, p, sig, dx),
         }

@@ -1,12 +1,12 @@
-//! Native code for the plain and the imperfect machine's tape (the
-//! `native` feature, on by default): the tape compiled by Cranelift, once per program, into one
+//! Native code for the tape of every machine (the `native` feature, on by
+//! default): the tape compiled by Cranelift, once per program, into one
 //! machine-code function that does exactly what `Program::eval` does on
 //! the tape when no comparator slides, in one call: the sliding check,
 //! the references and states into their slots, every instruction
-//! (`Tape::pass::<false, false>`, or `<true, false>` on the imperfect
-//! machine, the noise filled for the evaluation's time first), the
-//! integrators' inputs and (for
-//! `eval`, not `eval_rates`) the guards (`Tape::guards`). Its buffers'
+//! (`Tape::pass::<IMP, SAT>` of the program's machine; on the imperfect
+//! machine the noise filled for the evaluation's time first), the
+//! integrators' inputs and (for `eval`, not `eval_rates`) the guards
+//! (`Tape::guards`). Its buffers'
 //! lengths are asserted once, before the call. A slide is found by the
 //! code and handed back (nothing done): the two sides are two calls of
 //! the same function without the check and the guards ([`Code::pass`]),
@@ -22,11 +22,20 @@
 //! instruction that computes it to those that read it (still stored into
 //! its slot: everything reads the signals after a pass).
 //!
-//! Which programs: those of the plain and the imperfect machine (not
-//! realistic) without high-gain amplifiers, every other instruction
-//! included. The others, and every program when Cranelift has no back end
-//! for the host or the feature is off, run on the tape: it stays the
-//! reference and the fallback.
+//! Which programs: those without high-gain amplifiers, on every machine,
+//! every instruction included.
+//! On the imperfect machine the code adds the errors the tape adds, in its
+//! order: each amplifier's output `v + o + n` (a function generator's
+//! `v·g + o + n`, a multiplier's square law first), an integrator's output
+//! `x + (o + n)` and its input `drift − gain·acc`, each error a constant of
+//! the code but the noise, read from the workspace's buffer, which the
+//! entry fills for the evaluation's time before the call (in Rust, as for
+//! the tape: the fill is not generated). On a realistic machine it limits
+//! each amplifier's output and holds an integrator at the reference as the
+//! tape does, writing the same flags into `Workspace::clipped`. Programs
+//! with high-gain amplifiers, and every program when Cranelift has no back
+//! end for the host or the feature is off, run on the tape: it stays the
+//! reference and the fallback, whole programs at a time.
 //!
 //! `ANACOMP_NATIVE=off` in the environment keeps every program made
 //! meanwhile on the tape; `ANACOMP_JIT_DUMP=1` prints each program's
@@ -69,18 +78,18 @@ impl PartialEq for Code {
 }
 
 impl Code {
-    /// The native code of `tape` (`prog`'s), if its machine is the plain
-    /// or the imperfect one (not realistic), it has no high-gain
-    /// amplifier, and the host has a back end.
+    /// The native code of `tape` (`prog`'s), if it has no high-gain
+    /// amplifier and the host has a back end.
     pub(in crate::compile::eval) fn new(tape: &Tape, prog: &Program) -> Code {
-        let generated = !prog.realistic && prog.high_gains.is_empty();
-        if !generated || !wanted() {
+        if !prog.high_gains.is_empty() || !wanted() {
             return Code::default();
         }
         #[cfg(feature = "native")]
         {
             Code {
-                jit: gen::compile(tape).ok().map(std::sync::Arc::new),
+                jit: gen::compile(tape, prog.realistic)
+                    .ok()
+                    .map(std::sync::Arc::new),
             }
         }
         #[cfg(not(feature = "native"))]
@@ -108,8 +117,10 @@ impl Code {
     /// references and the states into `ws.sig`, every instruction, the
     /// integrators' inputs into `dx`, and (if `guards`) every switch's guard
     /// into `ws.guards`, each as the tape computes it
-    /// (`Tape::pass::<false, false>` or `<true, false>`, `Tape::guards`). `ws.fault` records a
-    /// domain fault, as the tape's; the caller clears it.
+    /// (`Tape::pass::<IMP, SAT>` of the program's machine, `Tape::guards`).
+    /// `ws.fault` records a domain fault, as the tape's (the caller clears
+    /// it); on a realistic machine `ws.clipped` the limits' flags, as the
+    /// tape's (a flag no limit writes stays as it was).
     ///
     /// [`Entry::Slides`] (nothing done) if a comparator slides: the caller
     /// weighs the two sides ([`Code::pass`] for each). [`Entry::Tape`]
@@ -127,7 +138,7 @@ impl Code {
     ) -> Entry {
         #[cfg(feature = "native")]
         if let Some(j) = &self.jit {
-            if j.noisy && ws.noise_t.to_bits() != ws.t.to_bits() {
+            if j.machine.0 && ws.noise_t.to_bits() != ws.t.to_bits() {
                 fill_noise(prog, ws);
             }
             let out = guards.then_some(ws.guards.as_mut_slice());
@@ -137,7 +148,7 @@ impl Code {
                 Some(prog),
                 x,
                 flags,
-                (&ws.modes, &ws.noise),
+                (&ws.modes, &ws.noise, &mut ws.clipped),
                 (alpha, sdot),
                 &mut ws.fault,
                 &mut ws.sig,
@@ -153,19 +164,20 @@ impl Code {
         Entry::Tape
     }
 
-    /// One pass (`Tape::pass::<false, false>`, or `<true, false>` with the
-    /// imperfect machine's `noise`, filled for the pass's time; `noise` is
-    /// the workspace's on either machine, `n_slots` long) with the
-    /// modes as they are (a sliding comparator's relays weighted by
-    /// `alpha`), or `false` (nothing done) if there is no native code or a
-    /// buffer is shorter than the tape's: the caller runs the tape.
+    /// One pass (`Tape::pass::<IMP, SAT>` of the program's machine: with
+    /// the imperfect machine's `noise`, filled for the pass's time, and a
+    /// realistic machine's flags `clipped`; both the workspace's on every
+    /// machine, `n_slots` long) with the modes as they are (a sliding
+    /// comparator's relays weighted by `alpha`), or `false` (nothing done)
+    /// if there is no native code or a buffer is shorter than the tape's:
+    /// the caller runs the tape.
     #[inline]
     #[allow(clippy::too_many_arguments)]
     pub(in crate::compile::eval) fn pass(
         &self,
         x: &[f64],
         operate: bool,
-        (modes, noise): (&[SwitchMode], &[f64]),
+        (modes, noise, clipped): (&[SwitchMode], &[f64], &mut [bool]),
         alpha: f64,
         fault: &mut Option<EvalFault>,
         sig: &mut [f64],
@@ -178,7 +190,7 @@ impl Code {
                 None,
                 x,
                 flags,
-                (modes, noise),
+                (modes, noise, clipped),
                 (alpha, (0.0, 0.0)),
                 fault,
                 sig,
@@ -187,7 +199,7 @@ impl Code {
             );
             return r.is_some();
         }
-        let _ = (x, operate, modes, noise, alpha, fault, sig, dx);
+        let _ = (x, operate, modes, noise, clipped, alpha, fault, sig, dx);
         false
     }
 }
@@ -227,7 +239,7 @@ impl gen::Jit {
         prog: Option<&Program>,
         x: &[f64],
         flags: u32,
-        (modes, noise): (&[SwitchMode], &[f64]),
+        (modes, noise, clipped): (&[SwitchMode], &[f64], &mut [bool]),
         (alpha, sdot): (f64, (f64, f64)),
         fault: &mut Option<EvalFault>,
         sig: &mut [f64],
@@ -244,7 +256,8 @@ impl gen::Jit {
             | (sig.len() < self.n_slots)
             | (modes.len() < self.n_switches)
             | (n_out < self.n_switches)
-            | (noise.len() < self.n_slots);
+            | (noise.len() < self.n_slots)
+            | (clipped.len() < self.n_slots);
         if short || (!out.is_null() && prog.is_none()) {
             return None;
         }
@@ -253,12 +266,14 @@ impl gen::Jit {
             prog: prog.map_or(std::ptr::null(), |p| p as *const Program),
             sdot: [sdot.0, sdot.1],
             noise: noise.as_ptr(),
+            clipped: clipped.as_mut_ptr(),
             flags,
         };
         // SAFETY: the code reads `x[..n_states]`, `modes[..n_switches]`,
         // its own constants, `sig[..n_slots]` and (the imperfect machine's
         // code) `noise[..n_slots]`, writes `sig[..n_slots]`,
-        // `dx[..n_states]` and (when not null) `guards[..n_switches]`
+        // `dx[..n_states]`, (a realistic machine's code; it reads them too)
+        // `clipped[..n_slots]` and (when not null) `guards[..n_switches]`
         // (every index the tape names checked below those sizes by
         // `Tape::new`), `fault` through the fault helper, and hands `prog`
         // (the program this code is `prog.tape`'s, given whenever guards
@@ -286,10 +301,9 @@ fn wanted() -> bool {
 }
 
 impl Program {
-    /// Whether this program's evaluations run native code (the plain or
-    /// the imperfect machine without high-gain amplifiers, built with the `native`
-    /// feature on a host Cranelift compiles for) rather than the tape's
-    /// interpreter. Either computes the same values to the bit.
+    /// Whether this program's evaluations run native code (any machine,
+    /// without high-gain amplifiers, built with the `native` feature on a
+    /// host Cranelift compiles for) rather than the tape's interpreter. Either computes the same values to the bit.
     pub fn runs_native(&self) -> bool {
         self.tape.native.is_native()
     }

@@ -43,12 +43,13 @@ fn random_mode(kind: &SwitchKind, rng: &mut Lcg) -> SwitchMode {
 }
 
 /// One pass of `prog`'s native code, as the evaluator calls it for its
-/// machine (the imperfect one's with the workspace's noise): whether it
-/// ran.
+/// machine (the imperfect one's with the workspace's noise, a realistic
+/// one's with its limits' flags): whether it ran.
 #[allow(clippy::too_many_arguments)]
 fn native_pass(
     prog: &Program,
     noise: &[f64],
+    clipped: &mut [bool],
     x: &[f64],
     operate: bool,
     modes: &[SwitchMode],
@@ -59,11 +60,11 @@ fn native_pass(
 ) -> bool {
     prog.tape
         .native
-        .pass(x, operate, (modes, noise), alpha, fault, sig, dx)
+        .pass(x, operate, (modes, noise, clipped), alpha, fault, sig, dx)
 }
 
-/// The tape's pass for `prog`'s machine (plain or imperfect, never
-/// realistic: neither has native code).
+/// The tape's pass for `prog`'s machine, into `sig` and `dx` (the limits'
+/// flags into `ws.clipped`).
 fn tape_pass(
     prog: &Program,
     x: &[f64],
@@ -72,21 +73,20 @@ fn tape_pass(
     sig: &mut [f64],
     dx: &mut [f64],
 ) {
-    assert!(!prog.realistic);
-    match prog.imperfect {
-        Some(_) => prog
-            .tape
-            .pass::<true, false>(prog, x, operate, &mut ws.pass(), sig, dx),
-        None => prog
-            .tape
-            .pass::<false, false>(prog, x, operate, &mut ws.pass(), sig, dx),
+    let (tape, p) = (&prog.tape, &mut ws.pass());
+    match (prog.imperfect.is_some(), prog.realistic) {
+        (false, false) => tape.pass::<false, false>(prog, x, operate, p, sig, dx),
+        (true, false) => tape.pass::<true, false>(prog, x, operate, p, sig, dx),
+        (false, true) => tape.pass::<false, true>(prog, x, operate, p, sig, dx),
+        (true, true) => tape.pass::<true, true>(prog, x, operate, p, sig, dx),
     }
 }
 
 /// The native pass and guards against the tape's at `states` random
 /// states (on the imperfect machine, each at a random time, its noise
-/// filled as the evaluator fills it); returns how many passes faulted (so
-/// a caller can see the fault path taken).
+/// filled as the evaluator fills it; on a realistic one, the limits'
+/// flags too); returns how many passes faulted (so a caller can see the
+/// fault path taken).
 fn native_is_the_tape(prog: &Program, states: usize) -> usize {
     assert!(prog.runs_native(), "the machine runs native code");
     let tape = &prog.tape;
@@ -120,6 +120,10 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
             s[1] = -prog.reference;
         }
         let (mut dx_t, mut dx_n) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+        // and the flags: a flag the pass does not write stays as it was
+        let stale_c: Vec<bool> = (0..slots).map(|_| rng.next() > 0.0).collect();
+        ws.clipped.clone_from(&stale_c);
+        let (mut clipped_p, mut clipped_n) = (stale_c.clone(), stale_c);
         ws.modes.clone_from(&modes);
         ws.alpha = alpha;
         ws.fault = None;
@@ -137,6 +141,7 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
         assert!(native_pass(
             prog,
             &ws.noise,
+            &mut clipped_p,
             &x,
             operate,
             &modes,
@@ -146,6 +151,10 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
             &mut dx_p
         ));
         assert_eq!(fault_p, fault_t, "state {k}: faults of the pass");
+        assert_eq!(
+            clipped_p, ws.clipped,
+            "state {k}: limits' flags of the pass"
+        );
         assert_eq!(bits(&sig_p), bits(&sig_t), "state {k}: signals of the pass");
         assert_eq!(
             bits(&dx_p),
@@ -162,7 +171,7 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
             Some(prog),
             &x,
             u32::from(operate),
-            (&modes, &ws.noise),
+            (&modes, &ws.noise, &mut clipped_n),
             (alpha, sdot),
             &mut fault_n,
             &mut sig_n,
@@ -171,6 +180,7 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
         );
         assert_eq!(done, Some(0), "state {k}: evaluated");
         assert_eq!(fault_n, fault_t, "state {k}: faults");
+        assert_eq!(clipped_n, ws.clipped, "state {k}: limits' flags");
         assert_eq!(bits(&sig_n), bits(&sig_t), "state {k}: signals");
         assert_eq!(bits(&dx_n), bits(&dx_t), "state {k}: derivatives");
         assert_eq!(bits(&g_n), bits(&g_t), "state {k}: guards");
@@ -189,10 +199,9 @@ fn the_native_code_computes_every_element_as_the_tape() {
 }
 
 /// The every-element patch on the imperfect machine of `seed` (loud
-/// errors, `hysteresis` volts on the relays).
-fn imperfect_on(seed: u64, hysteresis: f64) -> Program {
-    let machine =
-        imperfect_machine(hysteresis, "Ideal").replace("seed: 5", &format!("seed: {seed}"));
+/// errors, `hysteresis` volts on the relays) of `model`.
+fn imperfect_on(seed: u64, hysteresis: f64, model: &str) -> Program {
+    let machine = imperfect_machine(hysteresis, model).replace("seed: 5", &format!("seed: {seed}"));
     assert!(machine.contains(&format!("seed: {seed},")), "{machine}");
     program_on(ELEMENTS, &machine)
 }
@@ -200,9 +209,43 @@ fn imperfect_on(seed: u64, hysteresis: f64) -> Program {
 #[test]
 fn the_native_code_computes_every_element_as_the_tape_on_the_imperfect_machine() {
     for (seed, hysteresis) in [(5, 0.0), (0, 0.01), (17, 0.05), (123_456, 0.0)] {
-        let prog = imperfect_on(seed, hysteresis);
+        let prog = imperfect_on(seed, hysteresis, "Ideal");
         let faults = native_is_the_tape(&prog, 1000);
         assert!(faults > 50, "seed {seed}: {faults} faulted passes");
+    }
+}
+
+#[test]
+fn the_native_code_computes_every_element_as_the_tape_on_realistic_machines() {
+    // reference 1 and states up to ±6: amplifiers limited, integrators
+    // held at the reference in both directions, and neither
+    let mut progs = vec![program_on(ELEMENTS, &plain_machine("Realistic"))];
+    progs.extend([(5, 0.0), (9, 0.02)].map(|(s, h)| imperfect_on(s, h, "Realistic")));
+    for prog in &progs {
+        assert!(prog.realistic);
+        let faults = native_is_the_tape(prog, 1000);
+        assert!(faults > 50, "{faults} faulted passes");
+        // the limits act, and not everywhere
+        let mut ws = prog.workspace();
+        let mut dx = vec![0.0; prog.n_states()];
+        let (mut limited, mut held) = (0, 0);
+        let mut rng = Lcg(3);
+        let states: Vec<usize> = prog.integrators.iter().map(|g| g.out as usize).collect();
+        for _ in 0..200 {
+            let x: Vec<f64> = (0..prog.n_states()).map(|_| rng.next() * 1.5).collect();
+            ws.t = rng.next() + 2.0;
+            prog.eval(&x, true, &mut ws, &mut dx);
+            let at_ref = |i: usize| x[i].abs() >= prog.reference;
+            held += (0..x.len())
+                .filter(|&i| at_ref(i) && dx[i] == 0.0 && ws.clipped[states[i]])
+                .count();
+            limited += ws.clipped.iter().filter(|&&c| c).count();
+        }
+        let all = 200 * prog.names.len();
+        assert!(
+            held > 20 && limited > 200 && limited < all,
+            "{held} held, {limited} limited"
+        );
     }
 }
 
@@ -212,7 +255,7 @@ fn the_imperfect_machines_errors_reach_the_native_signals() {
     // imperfect machine differ from the plain machine's wherever it has an
     // error, and equal them where it has none
     let plain = program_on(ELEMENTS, &plain_machine("Ideal"));
-    let imp = imperfect_on(5, 0.0);
+    let imp = imperfect_on(5, 0.0, "Ideal");
     let run = |prog: &Program| {
         let mut ws = prog.workspace();
         if let Some(im) = &prog.imperfect {
@@ -223,8 +266,10 @@ fn the_imperfect_machines_errors_reach_the_native_signals() {
         sig[1] = -prog.reference;
         let mut fault = None;
         let x = [0.3, -0.2, 0.1];
+        let modes = ws.modes.clone();
+        let c = &mut ws.clipped;
         assert!(native_pass(
-            prog, &ws.noise, &x, true, &ws.modes, 0.5, &mut fault, &mut sig, &mut dx
+            prog, &ws.noise, c, &x, true, &modes, 0.5, &mut fault, &mut sig, &mut dx
         ));
         (sig, dx)
     };
@@ -264,9 +309,9 @@ fn the_native_code_computes_every_bundled_patch_as_the_tape() {
                 native += 1;
                 imperfect += usize::from(prog.imperfect.is_some());
             } else {
-                // only a machine the tape alone serves keeps it
+                // only high-gain amplifiers keep the tape
                 assert!(
-                    prog.realistic || !prog.high_gains.is_empty(),
+                    !prog.high_gains.is_empty(),
                     "{} (seed {seed:?})",
                     path.display()
                 );
@@ -296,7 +341,7 @@ fn signed_zeros_and_nans_take_the_tapes_path() {
     // both signs, infinities and a NaN, on the plain machine and on the
     // imperfect one (with and without its noise)
     signed_zeros_and_nans(&program_on(ELEMENTS, &plain_machine("Ideal")), None);
-    let imp = imperfect_on(3, 0.0);
+    let imp = imperfect_on(3, 0.0, "Ideal");
     signed_zeros_and_nans(&imp, None);
     signed_zeros_and_nans(&imp, Some(0.75));
 }
@@ -329,9 +374,12 @@ fn signed_zeros_and_nans(prog: &Program, t: Option<f64>) {
                 tape_pass(prog, &x, true, &mut ws, &mut sig_t, &mut dx_t);
                 let mut fault = None;
                 let modes = ws.modes.clone();
+                let mut c = ws.clipped.clone();
                 assert!(native_pass(
-                    prog, &ws.noise, &x, true, &modes, 0.5, &mut fault, &mut sig_n, &mut dx_n
+                    prog, &ws.noise, &mut c, &x, true, &modes, 0.5, &mut fault, &mut sig_n,
+                    &mut dx_n
                 ));
+                assert_eq!(c, ws.clipped, "{x:?}");
                 assert_eq!(nan_bits(&sig_n), nan_bits(&sig_t), "{x:?}");
                 assert_eq!(nan_bits(&dx_n), nan_bits(&dx_t), "{x:?}");
                 assert_eq!(format!("{fault:?}"), format!("{:?}", ws.fault), "{x:?}");
@@ -340,20 +388,45 @@ fn signed_zeros_and_nans(prog: &Program, t: Option<f64>) {
     }
 }
 
-#[test]
-fn realistic_machines_and_high_gain_amplifiers_keep_the_tape() {
-    assert!(program_on(ELEMENTS, &plain_machine("Ideal")).runs_native());
-    assert!(program_on(ELEMENTS, &imperfect_machine(0.0, "Ideal")).runs_native());
-    for machine in [
+/// The four machines of the every-element patch.
+fn machines() -> [String; 4] {
+    [
+        plain_machine("Ideal"),
         plain_machine("Realistic"),
+        imperfect_machine(0.0, "Ideal"),
         imperfect_machine(1e-3, "Realistic"),
-    ] {
-        let prog = program_on(ELEMENTS, &machine);
-        assert!(!prog.runs_native(), "{machine}");
-    }
-    for machine in [plain_machine("Ideal"), imperfect_machine(0.0, "Ideal")] {
+    ]
+}
+
+#[test]
+fn high_gain_amplifiers_keep_the_tape_on_every_machine() {
+    for machine in machines() {
+        assert!(program_on(ELEMENTS, &machine).runs_native(), "{machine}");
         assert!(!program_on(HIGH_GAIN, &machine).runs_native(), "{machine}");
     }
+}
+
+#[test]
+fn each_machines_code_is_its_own() {
+    // the code reads the noise on an imperfect machine only and writes the
+    // flags on a realistic one only: compiled for the program's machine
+    for machine in machines() {
+        let prog = program_on(ELEMENTS, &machine);
+        let jit = prog.tape.native.jit.as_ref().expect("native");
+        let own = (prog.imperfect.is_some(), prog.realistic);
+        assert_eq!(jit.machine, own, "{machine}");
+    }
+    let kinds: Vec<_> = machines()
+        .iter()
+        .map(|m| {
+            let p = program_on(ELEMENTS, m);
+            (p.imperfect.is_some(), p.realistic)
+        })
+        .collect();
+    assert_eq!(
+        kinds,
+        [(false, false), (false, true), (true, false), (true, true)]
+    );
 }
 
 #[test]
@@ -390,14 +463,14 @@ fn a_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
     let prog = program_on(ELEMENTS, &plain_machine("Ideal"));
     let mut sig = vec![0.0; prog.names.len()];
     let mut dx = vec![0.0; 2];
-    let (modes, noise) = (prog.workspace().modes, prog.workspace().noise);
-    let bufs = (modes.as_slice(), noise.as_slice());
+    let ws = prog.workspace();
+    let (modes, noise, mut clipped) = (ws.modes, ws.noise, ws.clipped);
     let mut fault = None;
     // three states, two derivatives: the tape's `zip` semantics, not the code's
     assert!(!prog.tape.native.pass(
         &[0.1, 0.2, 0.3],
         true,
-        bufs,
+        (&modes, &noise, &mut clipped),
         0.0,
         &mut fault,
         &mut sig,
@@ -406,7 +479,7 @@ fn a_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
     assert!(!prog.tape.native.pass(
         &[0.1, 0.2],
         true,
-        bufs,
+        (&modes, &noise, &mut clipped),
         0.0,
         &mut fault,
         &mut sig,
@@ -415,7 +488,7 @@ fn a_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
     assert!(prog.tape.native.pass(
         &[0.1, 0.2, 0.3],
         true,
-        bufs,
+        (&modes, &noise, &mut clipped),
         0.0,
         &mut fault,
         &mut sig,
@@ -450,12 +523,21 @@ fn on_the_tape(prog: &Program) -> Program {
 fn an_evaluation_is_the_tapes_through_the_one_native_call() {
     // `Program::eval` and `eval_rates` (the native entry, a slide's two
     // passes among them) against the same program on the tape: every
-    // signal, derivative, guard, weight and fault to the bit
+    // signal, derivative, guard, weight, fault and limit's flag to the bit
     // (the imperfect machine's noise filled by the entry at each time)
-    for patch in ["elements", "imperfect", "patches/copying_unscaled.ron"] {
+    let patches = [
+        "elements",
+        "imperfect",
+        "realistic",
+        "realistic imperfect",
+        "patches/copying_unscaled.ron",
+    ];
+    for patch in patches {
         let prog = match patch {
             "elements" => program_on(ELEMENTS, &plain_machine("Ideal")),
-            "imperfect" => imperfect_on(17, 0.05),
+            "imperfect" => imperfect_on(17, 0.05, "Ideal"),
+            "realistic" => program_on(ELEMENTS, &plain_machine("Realistic")),
+            "realistic imperfect" => imperfect_on(9, 0.02, "Realistic"),
             _ => {
                 let (p, _) = load(std::path::Path::new(patch)).expect("bundled patch loads");
                 compile(&p).expect("bundled patch compiles")
@@ -467,7 +549,7 @@ fn an_evaluation_is_the_tapes_through_the_one_native_call() {
         let (mut wn, mut wt) = (prog.workspace(), tape.workspace());
         let n = prog.n_states();
         let mut rng = Lcg(5);
-        let mut slides = 0;
+        let (mut slides, mut limited) = (0, 0);
         for k in 0..1500 {
             let x: Vec<f64> = (0..n).map(|_| rng.next() * 2.0).collect();
             let modes: Vec<SwitchMode> = prog
@@ -508,6 +590,8 @@ fn an_evaluation_is_the_tapes_through_the_one_native_call() {
             assert_eq!(nan_bits(&wn.sig), nan_bits(&wt.sig), "{patch} {k}: signals");
             assert_eq!(nan_bits(&dn), nan_bits(&dt), "{patch} {k}: derivatives");
             assert_eq!(bits(&wn.noise), bits(&wt.noise), "{patch} {k}: noise");
+            assert_eq!(wn.clipped, wt.clipped, "{patch} {k}: limits' flags");
+            limited += wn.clipped.iter().filter(|&&c| c).count();
             assert_eq!(
                 nan_bits(&wn.guards),
                 nan_bits(&wt.guards),
@@ -533,6 +617,10 @@ fn an_evaluation_is_the_tapes_through_the_one_native_call() {
             );
         }
         assert!(slides > 100, "{patch}: {slides} sliding evaluations");
+        // a realistic machine's limits act on some slots, not on all
+        let all = 1500 * prog.names.len();
+        let want = if prog.realistic { 1500..all } else { 0..1 };
+        assert!(want.contains(&limited), "{patch}: {limited} limited");
     }
 }
 
@@ -581,34 +669,42 @@ fn a_sliding_comparator_is_named_and_nothing_is_done() {
 }
 
 #[test]
-fn a_noise_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
-    let prog = imperfect_on(5, 0.0);
-    let mut sig = vec![0.0; prog.names.len()];
+fn a_noise_or_flags_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
+    let prog = imperfect_on(5, 0.0, "Realistic");
+    let n = prog.names.len();
+    let mut sig = vec![0.0; n];
     let ws = prog.workspace();
     let mut fault = None;
     let x = [0.1, 0.2, 0.3];
-    let short = &ws.noise[..prog.names.len() - 1];
-    let mut pass = |noise: &[f64], sig: &mut [f64]| {
+    let short = &ws.noise[..n - 1];
+    let mut pass = |noise: &[f64], clipped: &mut [bool], sig: &mut [f64]| {
         prog.tape.native.pass(
             &x,
             true,
-            (&ws.modes, noise),
+            (&ws.modes, noise, clipped),
             0.0,
             &mut fault,
             sig,
             &mut [0.0; 3],
         )
     };
-    assert!(!pass(short, &mut sig));
-    assert!(pass(&ws.noise, &mut sig));
+    assert!(!pass(short, &mut vec![false; n], &mut sig));
+    assert!(!pass(&ws.noise, &mut vec![false; n - 1], &mut sig));
+    assert!(pass(&ws.noise, &mut vec![false; n], &mut sig));
     // the whole evaluation too (its noise held for the time: not filled)
-    let mut ws = prog.workspace();
-    ws.noise.pop();
-    ws.noise_t = ws.t;
-    let mut dx = [0.0; 3];
-    let entry = prog
-        .tape
-        .native
-        .eval(&prog, &x, true, &mut ws, &mut dx, true);
-    assert_eq!(entry, super::Entry::Tape);
+    for short_flags in [false, true] {
+        let mut ws = prog.workspace();
+        ws.noise_t = ws.t;
+        if short_flags {
+            ws.clipped.pop();
+        } else {
+            ws.noise.pop();
+        }
+        let mut dx = [0.0; 3];
+        let entry = prog
+            .tape
+            .native
+            .eval(&prog, &x, true, &mut ws, &mut dx, true);
+        assert_eq!(entry, super::Entry::Tape, "flags short: {short_flags}");
+    }
 }
