@@ -57,15 +57,22 @@ pub struct Overloads {
     /// last jumped, oldest first (at [`Overloads::times`]); `known` of them.
     hist: [Vec<f64>; 3],
     known: Vec<u8>,
+    /// The fewest and the most points any output's history holds (the
+    /// least and greatest of `known`): with two or more in every history,
+    /// the common case, a step's pass needs no test of `known`
+    /// ([`Overloads::track_steady`]).
+    least: u8,
+    most: u8,
     /// The largest change of each output over one step so far: a crest
     /// stands above its step's higher end by a fraction of the changes
     /// around it, so an output below its peak by more than twice this
     /// has no crest to look at (the one test most outputs take a step).
     change: Vec<f64>,
     /// In the step just taken: each output's peak before it plus the skip
-    /// tolerance, and whether the bound lets it hold a crest above that.
+    /// tolerance, and the outputs the bounds let hold a crest above that,
+    /// in amplifier order ([`Parabola::crest`] decides).
     above: Vec<f64>,
-    maybe: Vec<bool>,
+    maybe: Vec<usize>,
     peak: Vec<f64>,
     peak_t: Vec<f64>,
     /// When each amplifier was first overloaded, and for how long in all.
@@ -143,6 +150,49 @@ fn vertex(a: f64, ga: f64, b: f64, gb: f64, c: f64, gc: f64) -> Option<(f64, f64
     Some((x, q))
 }
 
+/// What a pass over the amplifiers' outputs reads: the signals, the
+/// outputs' slots, the reference's limit and the point's time on the
+/// run's clock.
+struct Pass<'a> {
+    sig: &'a [f64],
+    slots: &'a [u32],
+    limit: f64,
+    t: f64,
+}
+
+impl Pass<'_> {
+    /// Output `i`.
+    #[inline(always)]
+    fn read(&self, i: usize) -> f64 {
+        self.sig[self.slots[i] as usize]
+    }
+
+    /// Outputs `i` and `i + 1`, packed (`i` in the low lane).
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn read2(&self, i: usize) -> std::arch::x86_64::__m128d {
+        // SAFETY: SSE2 is part of x86-64
+        #[allow(unused_unsafe)]
+        unsafe {
+            std::arch::x86_64::_mm_set_pd(self.read(i + 1), self.read(i))
+        }
+    }
+}
+
+/// Whether an output `s` (`b` and `a` the two points before it) within
+/// its change's bound of its peak (`hi + 2c ≥ top`, the peak before plus
+/// the skip tolerance) could hold a crest above `top` by the parabola
+/// through the three points, as [`Parabola::crest`]'s first test: `q` the
+/// parabola's divisions (`1/(tb − ta)`, `1/h`, `1/(tc − ta)`), `h` the
+/// step. NaN divisions (no parabola) pass nothing.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn may_crest(s: f64, b: f64, a: f64, hi: f64, c: f64, top: f64, q: [f64; 3], h: f64) -> bool {
+    let curv = ((s - b) * q[1] - (b - a) * q[0]) * q[2];
+    let reach = b.abs().max(s.abs()) + 2.0 * curv.abs() * h * h;
+    hi + 2.0 * c >= top && !(reach.is_nan() || reach < top || curv == 0.0)
+}
+
 impl Overloads {
     /// Nothing seen yet, for `amplifiers` (output slots).
     pub fn new(amplifiers: &[u32]) -> Self {
@@ -152,9 +202,11 @@ impl Overloads {
             now: vec![0.0; n],
             hist: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             known: vec![0; n],
+            least: 0,
+            most: 0,
             change: vec![0.0; n],
             above: vec![0.0; n],
-            maybe: vec![false; n],
+            maybe: Vec::with_capacity(n),
             peak: vec![0.0; n],
             peak_t: vec![0.0; n],
             first: vec![None; n],
@@ -193,21 +245,33 @@ impl Overloads {
     /// whether a crest that could top an amplifier's peak may lie between
     /// the current point and `t` ([`Overloads::crests`] looks for it).
     pub fn track(&mut self, rhs: &Rhs, t: f64) -> bool {
-        self.take_in(rhs, t, t - rhs.t);
         self.flagged.clear();
+        if self.least >= 2 && t > self.times[2] {
+            self.track_steady(rhs, t);
+        } else {
+            self.track_any(rhs, t);
+        }
+        !self.flagged.is_empty()
+    }
+
+    /// [`Overloads::track`] for any histories: the first points after a
+    /// jump, and the same point again.
+    fn track_any(&mut self, rhs: &Rhs, t: f64) {
+        self.take_in(rhs, t, t - rhs.t);
         // the same point again (a repetition's start after its reset)
         if t <= self.times[2] {
             for ((h, k), &s) in self.hist[2].iter_mut().zip(&mut self.known).zip(&self.now) {
                 *h = s;
                 *k = (*k).max(1);
             }
+            self.count_known();
             self.see_now(rhs.offset + t);
-            return false;
+            return;
         }
         let skip = SKIP_TOL * rhs.prog.reference();
         let t_run = rhs.offset + t;
         // the histories share their times: the parabola's divisions once
-        let most = self.known.iter().copied().max().unwrap_or(0);
+        let most = self.most;
         let p = (most >= 2).then(|| Parabola::new(&self.times, most, t));
         // one pass over the outputs side by side, without branches: each
         // output's largest change, whether it could hold a crest above its
@@ -216,15 +280,15 @@ impl Overloads {
         // peak
         let n = self.slots.len();
         let now = &self.now[..n];
-        let [h0, h1, h2] = &self.hist;
+        let [_, h1, h2] = &self.hist;
         let (first, last) = (&h1[..n], &h2[..n]);
         let known = &self.known[..n];
         let change = &mut self.change[..n];
         let peak = &mut self.peak[..n];
         let peak_t = &mut self.peak_t[..n];
         let above = &mut self.above[..n];
-        let maybe = &mut self.maybe[..n];
-        let mut any = false;
+        let maybe = &mut self.maybe;
+        maybe.clear();
         // (no parabola: no output has two points yet, and none may pass)
         let q = p
             .as_ref()
@@ -244,35 +308,176 @@ impl Overloads {
             let hi = if bv > v { bv } else { v };
             let top = peak[i] + skip;
             above[i] = top;
-            let curv = ((s - b) * q[1] - (b - first[i]) * q[0]) * q[2];
-            let reach = bv.max(v) + 2.0 * curv.abs() * h * h;
-            let m = known[i] >= 2
-                && hi + 2.0 * c >= top
-                && !(reach.is_nan() || reach < top || curv == 0.0);
-            maybe[i] = m;
-            any |= m;
+            if known[i] >= 2 && may_crest(s, b, first[i], hi, c, top, q, h) {
+                maybe.push(i);
+            }
             // the peak, after the test (which is against the peak before)
             let higher = v > peak[i];
             peak[i] = if higher { v } else { peak[i] };
             peak_t[i] = if higher { t_run } else { peak_t[i] };
         }
-        if let Some(p) = p.filter(|_| any) {
-            for i in (0..n).filter(|&i| maybe[i]) {
-                let hist = [h0[i], h1[i], h2[i]];
-                if let Some((sign, x)) = p.crest(above[i], &hist, known[i], now[i]) {
-                    self.flagged.push((i, sign, x));
-                }
-            }
+        if let Some(p) = p {
+            self.flag(&p);
         }
         for k in &mut self.known {
             *k = (*k + 1).min(3);
         }
-        // the histories move on a point: the oldest buffer takes the new one
+        self.count_known();
+        self.move_on(t);
+    }
+
+    /// [`Overloads::track`] in the common case, every output with two
+    /// points or more and a new point: the same tests and peaks as
+    /// [`Overloads::track_any`], the outputs read straight from the
+    /// signals and taken two at a time in packed SSE2 operations (on
+    /// x86-64; one at a time elsewhere), without a branch per output: the
+    /// parabola's bound (`may_crest`) is taken only for a pair with an
+    /// output within its change's bound of its peak, and only a pair with
+    /// a new peak stores it.
+    fn track_steady(&mut self, rhs: &Rhs, t: f64) {
+        let skip = SKIP_TOL * rhs.prog.reference();
+        let t_run = rhs.offset + t;
+        let p = Parabola::new(&self.times, self.most, t);
+        let q = [p.inv_ab, p.inv_h, p.inv_ac];
+        let n = self.slots.len();
+        let pass = Pass {
+            sig: &rhs.ws.sig,
+            slots: &self.slots[..n],
+            limit: rhs.prog.reference() * (1.0 + 1e-12),
+            t: t_run,
+        };
+        let now = &mut self.now[..n];
+        let (first, last) = (&self.hist[1][..n], &self.hist[2][..n]);
+        let change = &mut self.change[..n];
+        let peak = &mut self.peak[..n];
+        let peak_t = &mut self.peak_t[..n];
+        let above = &mut self.above[..n];
+        let maybe = &mut self.maybe;
+        maybe.clear();
+        let mut beyond = false;
+        let pairs = if cfg!(target_arch = "x86_64") {
+            n / 2 * 2
+        } else {
+            0
+        };
+        #[cfg(target_arch = "x86_64")]
+        for i in (0..pairs).step_by(2) {
+            use std::arch::x86_64::*;
+            // SAFETY: SSE2 is part of x86-64; every load and store is of
+            // lanes `i` and `i + 1 < n` of a slice of length `n`.
+            unsafe {
+                let k = |v: f64| _mm_set1_pd(v);
+                let abs = |x: __m128d| _mm_andnot_pd(k(-0.0), x);
+                let s = pass.read2(i);
+                _mm_storeu_pd(now.as_mut_ptr().add(i), s);
+                let b = _mm_loadu_pd(last.as_ptr().add(i));
+                let d = abs(_mm_sub_pd(s, b));
+                // `if d > c { d } else { c }`, as `max_pd` is
+                let c = _mm_max_pd(d, _mm_loadu_pd(change.as_ptr().add(i)));
+                _mm_storeu_pd(change.as_mut_ptr().add(i), c);
+                let v = abs(s);
+                let hi = _mm_max_pd(abs(b), v);
+                let pk = _mm_loadu_pd(peak.as_ptr().add(i));
+                let top = _mm_add_pd(pk, k(skip));
+                _mm_storeu_pd(above.as_mut_ptr().add(i), top);
+                let near = _mm_cmpge_pd(_mm_add_pd(hi, _mm_mul_pd(k(2.0), c)), top);
+                if _mm_movemask_pd(near) != 0 {
+                    // `may_crest`, lane-wise: the same `curv`, and a
+                    // `reach` that is `may_crest`'s but where an output
+                    // is NaN (then NaN, and let through: `crest` decides)
+                    let a = _mm_loadu_pd(first.as_ptr().add(i));
+                    let curv = _mm_mul_pd(
+                        _mm_sub_pd(
+                            _mm_mul_pd(_mm_sub_pd(s, b), k(q[1])),
+                            _mm_mul_pd(_mm_sub_pd(b, a), k(q[0])),
+                        ),
+                        k(q[2]),
+                    );
+                    let bend =
+                        _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(k(2.0), abs(curv)), k(p.h)), k(p.h));
+                    let reach = _mm_add_pd(hi, bend);
+                    let m = _mm_and_pd(
+                        near,
+                        _mm_and_pd(_mm_cmpnlt_pd(reach, top), _mm_cmpneq_pd(curv, k(0.0))),
+                    );
+                    let m = _mm_movemask_pd(m);
+                    maybe.extend((0..2).filter(|l| m >> l & 1 == 1).map(|l| i + l));
+                }
+                // the peaks, after the tests (which are against the peaks
+                // before): `if v > pk { v } else { pk }`
+                let higher = _mm_movemask_pd(_mm_cmpgt_pd(v, pk));
+                if higher != 0 {
+                    _mm_storeu_pd(peak.as_mut_ptr().add(i), _mm_max_pd(v, pk));
+                    for l in (0..2).filter(|l| higher >> l & 1 == 1) {
+                        peak_t[i + l] = t_run;
+                    }
+                }
+                beyond |= _mm_movemask_pd(_mm_cmpgt_pd(v, k(pass.limit))) != 0;
+            }
+        }
+        for i in pairs..n {
+            let (s, b) = (pass.read(i), last[i]);
+            now[i] = s;
+            let d = (s - b).abs();
+            let c = if d > change[i] { d } else { change[i] };
+            change[i] = c;
+            let (bv, v) = (b.abs(), s.abs());
+            let hi = if bv > v { bv } else { v };
+            let top = peak[i] + skip;
+            above[i] = top;
+            if may_crest(s, b, first[i], hi, c, top, q, p.h) {
+                maybe.push(i);
+            }
+            beyond |= v > pass.limit;
+            see(&mut peak[i], &mut peak_t[i], s, t_run);
+        }
+        self.flag(&p);
+        // the stretch over, for the amplifiers overloaded at `t` (as
+        // `take_in`, whose test on an ideal machine `beyond` took)
+        let prog = rhs.prog;
+        if prog.scaled() && (prog.realistic() || beyond) {
+            for (i, &slot) in self.slots.iter().enumerate() {
+                if overloaded(rhs, slot) {
+                    self.first[i].get_or_insert(rhs.offset + t);
+                    self.over[i] += t - rhs.t;
+                }
+            }
+        }
+        if self.least < 3 {
+            for k in &mut self.known {
+                *k = (*k + 1).min(3);
+            }
+        }
+        self.least = (self.least + 1).min(3);
+        self.most = (self.most + 1).min(3);
+        self.move_on(t);
+    }
+
+    /// The outputs in `maybe` whose crest the parabola `p` puts inside the
+    /// step and above `above` ([`Parabola::crest`]), flagged, in order.
+    fn flag(&mut self, p: &Parabola) {
+        let [h0, h1, h2] = &self.hist;
+        for &i in &self.maybe {
+            let hist = [h0[i], h1[i], h2[i]];
+            if let Some((sign, x)) = p.crest(self.above[i], &hist, self.known[i], self.now[i]) {
+                self.flagged.push((i, sign, x));
+            }
+        }
+    }
+
+    /// The histories move on a point, to the one in `now` at `t`: the
+    /// oldest buffer takes the new one.
+    fn move_on(&mut self, t: f64) {
         self.hist.swap(0, 1);
         self.hist.swap(1, 2);
         std::mem::swap(&mut self.hist[2], &mut self.now);
         self.times = [self.times[1], self.times[2], t];
-        !self.flagged.is_empty()
+    }
+
+    /// `least` and `most` from `known`.
+    fn count_known(&mut self) {
+        self.least = self.known.iter().copied().min().unwrap_or(0);
+        self.most = self.known.iter().copied().max().unwrap_or(0);
     }
 
     /// After a switch (or a reset, a change of mode) at `t`: the evaluation
@@ -292,6 +497,7 @@ impl Overloads {
                 *h = s;
             }
         }
+        self.count_known();
     }
 
     /// Take in the last evaluation, a point on the trajectory inside a
@@ -303,17 +509,62 @@ impl Overloads {
     /// The last evaluation, at `t` inside a step: the peaks and the first
     /// overloads (no time over: that is counted at the steps' ends). Leaves
     /// the outputs in `now`.
+    ///
+    /// One pass reads the outputs from the signals, two at a time in
+    /// packed SSE2 operations (on x86-64): their peaks, and on an ideal
+    /// machine whether one is beyond the reference (the test of
+    /// [`Overloads::any_overloaded`]); only a pair with a new peak stores it.
     fn see_at(&mut self, rhs: &Rhs, t: f64) {
-        self.gather(rhs);
-        let t = rhs.offset + t;
-        if self.any_overloaded(rhs) {
-            for (i, &slot) in self.slots.iter().enumerate() {
-                if self.first[i].is_none() && overloaded(rhs, slot) {
-                    self.first[i] = Some(t);
+        let n = self.slots.len();
+        let pass = Pass {
+            sig: &rhs.ws.sig,
+            slots: &self.slots[..n],
+            limit: rhs.prog.reference() * (1.0 + 1e-12),
+            t: rhs.offset + t,
+        };
+        let now = &mut self.now[..n];
+        let peak = &mut self.peak[..n];
+        let peak_t = &mut self.peak_t[..n];
+        let mut beyond = false;
+        let pairs = if cfg!(target_arch = "x86_64") {
+            n / 2 * 2
+        } else {
+            0
+        };
+        #[cfg(target_arch = "x86_64")]
+        for i in (0..pairs).step_by(2) {
+            use std::arch::x86_64::*;
+            // SAFETY: as in `track_steady`
+            unsafe {
+                let s = pass.read2(i);
+                _mm_storeu_pd(now.as_mut_ptr().add(i), s);
+                let v = _mm_andnot_pd(_mm_set1_pd(-0.0), s);
+                let pk = _mm_loadu_pd(peak.as_ptr().add(i));
+                let higher = _mm_movemask_pd(_mm_cmpgt_pd(v, pk));
+                let over = _mm_cmpgt_pd(v, _mm_set1_pd(pass.limit));
+                beyond |= _mm_movemask_pd(over) != 0;
+                if higher != 0 {
+                    _mm_storeu_pd(peak.as_mut_ptr().add(i), _mm_max_pd(v, pk));
+                    for l in (0..2).filter(|l| higher >> l & 1 == 1) {
+                        peak_t[i + l] = pass.t;
+                    }
                 }
             }
         }
-        self.see_now(t);
+        for i in pairs..n {
+            let s = pass.read(i);
+            now[i] = s;
+            beyond |= s.abs() > pass.limit;
+            see(&mut peak[i], &mut peak_t[i], s, pass.t);
+        }
+        let prog = rhs.prog;
+        if prog.scaled() && (prog.realistic() || beyond) {
+            for (i, &slot) in self.slots.iter().enumerate() {
+                if self.first[i].is_none() && overloaded(rhs, slot) {
+                    self.first[i] = Some(pass.t);
+                }
+            }
+        }
     }
 
     /// The outputs of the last evaluation into `now`.
@@ -552,5 +803,90 @@ impl Parabola {
             }
         }
         Some((q.signum(), x))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compile::compile;
+    use crate::patch::io::load;
+    use std::path::Path;
+
+    /// A small deterministic generator (Knuth's MMIX LCG), for signals.
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// `track` (the pair pass once every history has two points) and
+    /// `track_any` (one output at a time, every test as written) give the
+    /// same peaks, peak times, changes, overloads and flagged crests, to
+    /// the bit, over oscillating outputs with steps of varying length,
+    /// overloads, jumps at switches, and an odd number of amplifiers
+    /// (the pass's last output alone).
+    #[test]
+    fn the_pair_pass_is_the_one_output_pass() {
+        let (patch, _) = load(Path::new("patches/copying_scaled.ron")).expect("bundled patch");
+        let prog = compile(&patch).expect("compiles");
+        let mut rhs = Rhs::new(&prog);
+        let reference = prog.reference();
+        for amps in [
+            prog.amplifiers(),
+            &prog.amplifiers()[..prog.amplifiers().len() / 2 * 2 - 1],
+        ] {
+            let mut rng = Lcg(amps.len() as u64);
+            let wave: Vec<(f64, f64, f64)> = amps
+                .iter()
+                .map(|_| {
+                    let a = 1.3 * reference * rng.next();
+                    (a, 5.0 + 100.0 * rng.next(), 6.0 * rng.next())
+                })
+                .collect();
+            let (mut fast, mut slow) = (Overloads::new(amps), Overloads::new(amps));
+            let (mut t, mut flagged) = (0.0, 0);
+            let set = |rhs: &mut Rhs, t: f64, jump: f64| {
+                for (&slot, &(a, w, ph)) in amps.iter().zip(&wave) {
+                    rhs.ws.sig[slot as usize] = a * (w * t + ph).sin() + jump;
+                }
+            };
+            set(&mut rhs, 0.0, 0.0);
+            fast.restart(&rhs, 0.0);
+            slow.restart(&rhs, 0.0);
+            for k in 0..4000 {
+                rhs.t = t;
+                let tn = t + 1e-3 * (0.2 + rng.next());
+                let jump = if k % 500 == 499 { 0.5 } else { 0.0 };
+                set(&mut rhs, tn, jump);
+                let f = fast.track(&rhs, tn);
+                slow.flagged.clear();
+                slow.track_any(&rhs, tn);
+                assert_eq!(f, !slow.flagged.is_empty(), "step {k}");
+                assert_eq!(fast.flagged, slow.flagged, "step {k}");
+                flagged += fast.flagged.len();
+                if jump != 0.0 {
+                    fast.restart(&rhs, tn);
+                    slow.restart(&rhs, tn);
+                }
+                t = tn;
+            }
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&fast.peak), bits(&slow.peak));
+            assert_eq!(bits(&fast.peak_t), bits(&slow.peak_t));
+            assert_eq!(bits(&fast.change), bits(&slow.change));
+            assert_eq!(bits(&fast.over), bits(&slow.over));
+            assert_eq!(fast.first, slow.first);
+            // the comparison covered crests and overloads, not only the
+            // common case
+            assert!(flagged > 100, "{flagged} crests flagged");
+            assert!(fast.first.iter().any(Option::is_some));
+        }
     }
 }
