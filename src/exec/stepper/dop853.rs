@@ -245,30 +245,22 @@ pub mod tab {
 
 /// Dormand–Prince 8(5,3).
 ///
-/// The stages' rates are held by blocks of [`LANES`] states, each block
-/// with its 16 stages together (`k[b][s]`: stage `s` of states
-/// `b·LANES..`), and every sum `Σ_j a_j k_j` is taken block by block, the
-/// row's terms unrolled (each stage its own instance of
-/// [`Dop853::stage`], its row a constant): the same sums in the same order
-/// as state by state (each from `0.0`, the terms in the row's order), so
-/// the same bits, with every term a load at a fixed offset from its block,
-/// a multiplication and an addition of packed lanes.
+/// The stages' rates are held side by side (`k[s * n..(s + 1) * n]`), and
+/// every sum `Σ_j a_j k_j` is taken term by term over all states at once:
+/// the same sums in the same order as state by state (each from `0.0`,
+/// the terms in the row's order), so the same bits, without a bounds check
+/// or a second indirection per term and state.
 #[derive(Debug)]
 pub struct Dop853 {
     /// Tolerances and step size.
     adapt: Adaptive,
-    /// The 16 stages' rates, by block of states: stage 0 the step's start,
-    /// 12 its end. A last block's lanes past the states stay zero.
-    k: Vec<[Lanes; 16]>,
-    /// The step's start, by block (its lanes past the states zero).
-    x: Vec<Lanes>,
+    /// The 16 stages' rates, `n` each: stage 0 the step's start, 12 its end.
+    k: Vec<f64>,
     /// Whether stages 13..16 and the extension's coefficients are those of
     /// the last step.
     extended: bool,
-    /// A stage's point (one block's lanes past the states beyond `n`).
+    /// A stage's point.
     point: Vec<f64>,
-    /// A stage's rates.
-    rates: Vec<f64>,
     /// The step's sums: the 8th-order `Σ b_j k_j` (stage 13's), then the
     /// 5th-order error's `Σ E5_j k_j`.
     sum: Vec<f64>,
@@ -279,79 +271,38 @@ pub struct Dop853 {
     end: State,
 }
 
-/// States summed together: one packed SSE2 register of two lanes.
-const LANES: usize = 2;
-const _: () = assert!(LANES == 2, "`put` and `try_step` fill blocks of two");
+/// States summed together: the sums of a block stay in registers across
+/// a row's terms, and its four lanes are two vector operations a term.
+const LANES: usize = 4;
 
-/// One block's lanes.
-type Lanes = [f64; LANES];
-
-/// `Σ_j a_j k_j` over the terms `(j, a_j)` of `row` for one block of
-/// stages `k`, each lane's sum from `0.0` in the row's order (state by
-/// state the same operations as `acc = 0.0; acc += a_j·k_j[i]`).
+/// `out[i] = f(i, Σ_j a_j k_j[i])` over the terms `(j, a_j)` of `row`,
+/// each sum from `0.0` in the row's order (state by state the same
+/// operations as `acc = 0.0; acc += a_j·k_j[i]`, so the same bits); stage
+/// `j`'s rates are `k[j * n..(j + 1) * n]`, `n = out.len()`.
 #[inline(always)]
-fn combine(row: &[(usize, f64)], k: &[Lanes; 16]) -> Lanes {
-    let mut acc = [0.0; LANES];
-    for &(j, a) in row {
-        for (c, &kv) in acc.iter_mut().zip(&k[j]) {
-            *c += a * kv;
+fn combine(out: &mut [f64], row: &[(usize, f64)], k: &[f64], f: impl Fn(usize, f64) -> f64) {
+    let n = out.len();
+    let blocks = n / LANES * LANES;
+    for i0 in (0..blocks).step_by(LANES) {
+        let mut acc = [0.0; LANES];
+        for &(j, a) in row {
+            let kj = &k[j * n + i0..j * n + i0 + LANES];
+            for (c, &kv) in acc.iter_mut().zip(kj) {
+                *c += a * kv;
+            }
+        }
+        for (l, (o, &c)) in out[i0..i0 + LANES].iter_mut().zip(&acc).enumerate() {
+            *o = f(i0 + l, c);
         }
     }
-    acc
-}
-
-/// `out[i] = f(i, Σ_j a_j k_j[i])` for every state `i < out.len()`, by
-/// block ([`combine`]).
-#[inline(always)]
-fn combine_all(
-    out: &mut [f64],
-    row: &[(usize, f64)],
-    k: &[[Lanes; 16]],
-    f: impl Fn(usize, f64) -> f64,
-) {
-    for (b, (o, kb)) in out.chunks_mut(LANES).zip(k).enumerate() {
-        let acc = combine(row, kb);
-        for (l, (o, &c)) in o.iter_mut().zip(&acc).enumerate() {
-            *o = f(b * LANES + l, c);
+    for (i, o) in out.iter_mut().enumerate().skip(blocks) {
+        let mut acc = 0.0;
+        for &(j, a) in row {
+            acc += a * k[j * n + i];
         }
+        *o = f(i, acc);
     }
 }
-
-/// `v` into stage `s` of the blocks `k`.
-#[inline(always)]
-fn put(k: &mut [[Lanes; 16]], s: usize, v: &[f64]) {
-    let mut whole = v.chunks_exact(LANES);
-    for (kb, v) in k.iter_mut().zip(&mut whole) {
-        kb[s] = [v[0], v[1]];
-    }
-    // (a last lane alone: `LANES` is 2)
-    if let ([r], Some(kb)) = (whole.remainder(), k.get_mut(v.len() / LANES)) {
-        kb[s][0] = *r;
-    }
-}
-
-/// A stage's evaluation: [`Dop853::stage`] for stage `S`.
-type StageFn = fn(&mut Dop853, &mut Rhs, f64) -> Result<(), RunError>;
-
-/// The stages `0..16`, each its own instance (its row of `A` a constant).
-const STAGES: [StageFn; 16] = [
-    Dop853::stage::<0>,
-    Dop853::stage::<1>,
-    Dop853::stage::<2>,
-    Dop853::stage::<3>,
-    Dop853::stage::<4>,
-    Dop853::stage::<5>,
-    Dop853::stage::<6>,
-    Dop853::stage::<7>,
-    Dop853::stage::<8>,
-    Dop853::stage::<9>,
-    Dop853::stage::<10>,
-    Dop853::stage::<11>,
-    Dop853::stage::<12>,
-    Dop853::stage::<13>,
-    Dop853::stage::<14>,
-    Dop853::stage::<15>,
-];
 
 impl Dop853 {
     /// Dormand–Prince 8(5,3) with tolerances `rtol`, `atol` and largest
@@ -363,41 +314,23 @@ impl Dop853 {
             fac_max: tab::FAC_MAX,
             exponent: tab::EXPONENT,
         };
-        let blocks = n.div_ceil(LANES);
         Dop853 {
             adapt: Adaptive::new(rtol, atol, max_step, control),
-            k: vec![[[0.0; LANES]; 16]; blocks],
-            x: vec![[0.0; LANES]; blocks],
+            k: vec![0.0; 16 * n],
             extended: false,
-            point: vec![0.0; blocks * LANES],
-            rates: vec![0.0; n],
+            point: vec![0.0; n],
             sum: vec![0.0; 2 * n],
             cont: vec![0.0; 7 * n],
             end: State::new(n),
         }
     }
 
-    /// Evaluate stage `S` of a step of `h` from `x` at `rhs.t` into its
-    /// rates.
-    fn stage<const S: usize>(&mut self, rhs: &mut Rhs, h: f64) -> Result<(), RunError> {
-        let n = self.rates.len();
-        for ((p, kb), xb) in self.point.chunks_exact_mut(LANES).zip(&self.k).zip(&self.x) {
-            let acc = combine(tab::A[S], kb);
-            for ((p, &x), &a) in p.iter_mut().zip(xb).zip(&acc) {
-                *p = x + h * a;
-            }
-        }
-        rhs.eval_rates(rhs.t + tab::C[S] * h, &self.point[..n], &mut self.rates)?;
-        put(&mut self.k, S, &self.rates);
-        Ok(())
-    }
-
-    /// The extension's coefficient `d(4 + M)` of a step of `h` (its row of
-    /// `D` a constant, as a stage's).
-    fn cont_row<const M: usize>(&mut self, h: f64) {
-        let n = self.rates.len();
-        let dm = &mut self.cont[(3 + M) * n..(4 + M) * n];
-        combine_all(dm, tab::D[M], &self.k, |_, a| h * a);
+    /// Evaluate stage `s` of a step of `h` from `x` at `t` into its rates.
+    fn stage(&mut self, rhs: &mut Rhs, s: usize, x: &[f64], h: f64) -> Result<(), RunError> {
+        let n = x.len();
+        combine(&mut self.point, tab::A[s], &self.k, |i, a| x[i] + h * a);
+        let k = &mut self.k[s * n..(s + 1) * n];
+        rhs.eval_rates(rhs.t + tab::C[s] * h, &self.point, k)
     }
 }
 
@@ -419,34 +352,25 @@ impl Stepper for Dop853 {
     fn try_step(&mut self, rhs: &mut Rhs, cur: &State, h: f64) -> Result<bool, RunError> {
         let n = cur.x.len();
         self.extended = false;
-        let mut whole = cur.x.chunks_exact(LANES);
-        for (xb, x) in self.x.iter_mut().zip(&mut whole) {
-            *xb = [x[0], x[1]];
-        }
-        if let ([r], Some(xb)) = (whole.remainder(), self.x.get_mut(n / LANES)) {
-            xb[0] = *r;
-        }
-        put(&mut self.k, 0, &cur.f);
-        for stage in &STAGES[1..12] {
-            stage(self, rhs, h)?;
+        self.k[..n].copy_from_slice(&cur.f);
+        for s in 1..12 {
+            self.stage(rhs, s, &cur.x, h)?;
         }
         // the step's end from the 8th-order sum, kept for the error below
         let b = &mut self.sum[..n];
-        combine_all(b, tab::A[12], &self.k, |_, a| a);
+        combine(b, tab::A[12], &self.k, |_, a| a);
         for ((y, &x), &b) in self.end.x.iter_mut().zip(&cur.x).zip(&*b) {
             *y = x + h * b;
         }
         rhs.eval(rhs.t + h, &self.end.x, &mut self.end.f)?;
-        put(&mut self.k, 12, &self.end.f);
+        self.k[12 * n..13 * n].copy_from_slice(&self.end.f);
         // the error as in `dop853.f`: the 5th-order estimate, divided by
         // a blend with the 3rd-order one, `h·e5² / √((e5² + e3²/100)·n)`
-        combine_all(&mut self.sum[n..], tab::E5, &self.k, |_, a| a);
+        combine(&mut self.sum[n..], tab::E5, &self.k, |_, a| a);
         let b3 = &mut self.sum[..n];
-        for (b3, kb) in b3.chunks_mut(LANES).zip(&self.k) {
-            for &(j, c) in &tab::BHH {
-                for (a3, &kj) in b3.iter_mut().zip(&kb[j]) {
-                    *a3 -= c * kj;
-                }
+        for &(j, c) in &tab::BHH {
+            for (a3, &kj) in b3.iter_mut().zip(&self.k[j * n..(j + 1) * n]) {
+                *a3 -= c * kj;
             }
         }
         let (mut e5, mut e3) = (0.0, 0.0);
@@ -482,17 +406,17 @@ impl Stepper for Dop853 {
     ) -> Result<(), RunError> {
         let n = cur.x.len();
         if !self.extended {
-            for stage in &STAGES[13..16] {
-                stage(self, rhs, h)?;
+            for s in 13..16 {
+                self.stage(rhs, s, &cur.x, h)?;
             }
-            self.cont_row::<0>(h);
-            self.cont_row::<1>(h);
-            self.cont_row::<2>(h);
-            self.cont_row::<3>(h);
-            let (dy, r) = self.cont[..3 * n].split_at_mut(n);
+            let (head, d) = self.cont.split_at_mut(3 * n);
+            for (dm, row) in d.chunks_exact_mut(n).zip(tab::D) {
+                combine(dm, row, &self.k, |_, a| h * a);
+            }
+            let (dy, r) = head.split_at_mut(n);
             let (r1, r2) = r.split_at_mut(n);
             for i in 0..n {
-                let (y0, f0) = (cur.x[i], self.k[i / LANES][0][i % LANES]);
+                let (y0, f0) = (cur.x[i], self.k[i]);
                 dy[i] = self.end.x[i] - y0;
                 r1[i] = h * f0 - dy[i];
                 r2[i] = 2.0 * dy[i] - h * (self.end.f[i] + f0);
