@@ -354,7 +354,7 @@ impl Overloads {
     /// output within its change's bound of its peak, and only a pair with
     /// a new peak stores it.
     fn track_steady(&mut self, rhs: &Rhs, t: f64) {
-        let skip = SKIP_TOL * rhs.prog.reference();
+        let skip = self.skip * rhs.prog.reference();
         let t_run = rhs.offset + t;
         let p = Parabola::new(&self.times, self.most, t);
         let q = [p.inv_ab, p.inv_h, p.inv_ac];
@@ -849,17 +849,21 @@ mod tests {
     /// `track_any` (one output at a time, every test as written) give the
     /// same peaks, peak times, changes, overloads and flagged crests, to
     /// the bit, over oscillating outputs with steps of varying length,
-    /// overloads, jumps at switches, and an odd number of amplifiers
-    /// (the pass's last output alone).
+    /// overloads, jumps at switches, an odd number of amplifiers (the
+    /// pass's last output alone), and a loose rtol (its wider skip).
     #[test]
     fn the_pair_pass_is_the_one_output_pass() {
         let (patch, _) = load(Path::new("patches/copying_scaled.ron")).expect("bundled patch");
         let prog = compile(&patch).expect("compiles");
         let mut rhs = Rhs::new(&prog);
         let reference = prog.reference();
-        for amps in [
-            prog.amplifiers(),
-            &prog.amplifiers()[..prog.amplifiers().len() / 2 * 2 - 1],
+        let all = prog.amplifiers();
+        // a fixed step (the constants) and a loose rtol (a wider skip):
+        // both passes must read the run's skip, not the constant
+        for (amps, rtol) in [
+            (all, 0.0),
+            (&all[..all.len() / 2 * 2 - 1], 0.0),
+            (all, 1e-3),
         ] {
             let mut rng = Lcg(amps.len() as u64);
             let wave: Vec<(f64, f64, f64)> = amps
@@ -869,7 +873,7 @@ mod tests {
                     (a, 5.0 + 100.0 * rng.next(), 6.0 * rng.next())
                 })
                 .collect();
-            let (mut fast, mut slow) = (Overloads::new(amps), Overloads::new(amps));
+            let (mut fast, mut slow) = (Overloads::new(amps, rtol), Overloads::new(amps, rtol));
             let (mut t, mut flagged) = (0.0, 0);
             let set = |rhs: &mut Rhs, t: f64, jump: f64| {
                 for (&slot, &(a, w, ph)) in amps.iter().zip(&wave) {
@@ -903,8 +907,9 @@ mod tests {
             assert_eq!(bits(&fast.over), bits(&slow.over));
             assert_eq!(fast.first, slow.first);
             // the comparison covered crests and overloads, not only the
-            // common case
-            assert!(flagged > 100, "{flagged} crests flagged");
+            // common case (the wider skip passes over most crests: 27)
+            let least = if rtol > 0.0 { 20 } else { 100 };
+            assert!(flagged > least, "{flagged} crests flagged");
             assert!(fast.first.iter().any(Option::is_some));
         }
     }
