@@ -94,6 +94,20 @@ fn graze(gp: f64, g0: f64, g1: f64, hp: f64, h: f64) -> Option<f64> {
     (chord - depth - depth.abs() <= 0.0).then_some(x.clamp(GRAZE_EDGE, 1.0 - GRAZE_EDGE))
 }
 
+/// Whether [`graze`] is sure to find nothing for a guard at `gp, g0, g1`
+/// (steps `hp` then `h`, both positive), without its divisions: the
+/// common case, a guard well away from zero. With `m = min(g0, g1)`, the
+/// chord is at least `m − |g1 − g0|/2` over the vertices `graze` takes
+/// (within half a step of this one), and twice the parabola's depth below
+/// it at most `curv·h²/2 ≤ (|g1 − g0| + |g0 − gp|·h/hp)/2`; this asks for
+/// twice that margin, `m·hp > |g1 − g0|·hp + |g0 − gp|·h`, so that the
+/// roundings of either (relative, of order 1e-16) cannot bridge it, and
+/// `m` a normal number well above underflow. NaN anywhere: not sure.
+fn far_from_zero(gp: f64, g0: f64, g1: f64, hp: f64, h: f64) -> bool {
+    let m = if g0 < g1 { g0 } else { g1 };
+    m > 1e-200 && m * hp > (g1 - g0).abs() * hp + (g0 - gp).abs() * h
+}
+
 /// The vertex of the parabola through `(a, ga), (b, gb), (c, gc)`, if it
 /// opens upward.
 fn vertex(a: f64, ga: f64, b: f64, gb: f64, c: f64, gc: f64) -> Option<f64> {
@@ -337,8 +351,9 @@ impl Events {
             // a guard whose parabola dips to zero inside the step may have
             // crossed and come back (a pair of switches inside one step)
             let grazing = g1 >= 0.0 && history && rhs.ws.modes[i] != SLIDING;
-            let dip = if grazing {
-                graze(self.prev[i], g0, g1, self.prev_h, h)
+            let gp = self.prev[i];
+            let dip = if grazing && !far_from_zero(gp, g0, g1, self.prev_h, h) {
+                graze(gp, g0, g1, self.prev_h, h)
             } else {
                 None
             };
@@ -636,4 +651,71 @@ fn settle(
         }
     }
     Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (Knuth's MMIX LCG).
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// The screen never passes over a guard `graze` would look at: over
+    /// a million guards sampled where both answers occur (values from
+    /// far above zero to just across it, slopes and curvatures of every
+    /// size, step ratios 1/100 to 100, NaN), whenever `far_from_zero`
+    /// says so `graze` finds nothing; and it spares most of the guards
+    /// well away from zero (else it would screen nothing).
+    #[test]
+    fn the_screen_passes_over_no_graze() {
+        let mut rng = Lcg(14);
+        let (mut screened, mut grazes, mut far) = (0, 0, 0);
+        for k in 0..1_000_000 {
+            let scale = 10f64.powf(-6.0 + 9.0 * rng.next());
+            let h = 10f64.powf(-7.0 + 5.0 * rng.next());
+            let hp = h * 10f64.powf(-2.0 + 4.0 * rng.next());
+            // a parabola's values at -hp, 0, h: every other one with its
+            // vertex near the step and its minimum near zero (the grazes
+            // and the screen's edge), the others any height, slope and
+            // curvature
+            let a = scale / (h * h) * (rng.next() - 0.3) * 10f64.powf(-4.0 + 4.0 * rng.next());
+            let (b, c) = if k % 2 == 0 {
+                let tv = h * (4.0 * rng.next() - 1.5);
+                let low = scale * (rng.next() - 0.3) * 10f64.powf(-6.0 + 6.0 * rng.next());
+                (-2.0 * a * tv, a * tv * tv + low)
+            } else {
+                let b = scale / h * (rng.next() - 0.5) * 10f64.powf(-3.0 + 3.0 * rng.next());
+                (b, scale * (rng.next() - 0.2))
+            };
+            let (mut gp, g0, g1) = (a * hp * hp - b * hp + c, c, a * h * h + b * h + c);
+            if k % 1000 == 0 {
+                gp = f64::NAN;
+            }
+            if g0 < 0.0 || g1 < 0.0 {
+                continue;
+            }
+            let dip = graze(gp, g0, g1, hp, h);
+            grazes += usize::from(dip.is_some());
+            if far_from_zero(gp, g0, g1, hp, h) {
+                screened += 1;
+                assert_eq!(dip, None, "{gp:e} {g0:e} {g1:e} {hp:e} {h:e}");
+            }
+            far += usize::from(g0.min(g1) > 10.0 * (g1 - g0).abs().max((g0 - gp).abs()));
+        }
+        assert!(grazes > 10_000, "{grazes} grazes");
+        assert!(
+            screened >= far && far > 100_000,
+            "{screened} screened, {far} far"
+        );
+    }
 }
