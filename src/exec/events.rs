@@ -656,19 +656,7 @@ fn settle(
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// A small deterministic generator (Knuth's MMIX LCG).
-    struct Lcg(u64);
-
-    impl Lcg {
-        fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1_442_695_040_888_963_407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
-    }
+    use crate::exec::overload::tests::Lcg;
 
     /// The screen never passes over a guard `graze` would look at: over
     /// a million guards sampled where both answers occur (values from

@@ -205,6 +205,16 @@ fn may_crest(s: f64, b: f64, a: f64, hi: f64, c: f64, top: f64, q: [f64; 3], h: 
     hi + 2.0 * c >= top && !(reach.is_nan() || reach < top || curv == 0.0)
 }
 
+/// How many of `n` outputs the packed passes take two at a time (the
+/// rest one at a time): all but an odd last one on x86-64, none elsewhere.
+const fn paired(n: usize) -> usize {
+    if cfg!(target_arch = "x86_64") {
+        n / 2 * 2
+    } else {
+        0
+    }
+}
+
 impl Overloads {
     /// Nothing seen yet, for `amplifiers` (output slots), on a run whose
     /// method keeps to the relative tolerance `rtol` (0: a fixed step,
@@ -374,11 +384,7 @@ impl Overloads {
         let maybe = &mut self.maybe;
         maybe.clear();
         let mut beyond = false;
-        let pairs = if cfg!(target_arch = "x86_64") {
-            n / 2 * 2
-        } else {
-            0
-        };
+        let pairs = paired(n);
         #[cfg(target_arch = "x86_64")]
         for i in (0..pairs).step_by(2) {
             use std::arch::x86_64::*;
@@ -545,11 +551,7 @@ impl Overloads {
         let peak = &mut self.peak[..n];
         let peak_t = &mut self.peak_t[..n];
         let mut beyond = false;
-        let pairs = if cfg!(target_arch = "x86_64") {
-            n / 2 * 2
-        } else {
-            0
-        };
+        let pairs = paired(n);
         #[cfg(target_arch = "x86_64")]
         for i in (0..pairs).step_by(2) {
             use std::arch::x86_64::*;
@@ -826,17 +828,18 @@ impl Parabola {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
     use crate::compile::compile;
     use crate::patch::io::load;
     use std::path::Path;
 
-    /// A small deterministic generator (Knuth's MMIX LCG), for signals.
-    struct Lcg(u64);
+    /// A small deterministic generator (Knuth's MMIX LCG) of values in
+    /// [0, 1), for signals here and guards in `events`' tests.
+    pub(in crate::exec) struct Lcg(pub(in crate::exec) u64);
 
     impl Lcg {
-        fn next(&mut self) -> f64 {
+        pub(in crate::exec) fn next(&mut self) -> f64 {
             self.0 = self
                 .0
                 .wrapping_mul(6_364_136_223_846_793_005)
