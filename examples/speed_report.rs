@@ -46,10 +46,17 @@ fn main() {
         }
         "checksum" => checksum(),
         "accuracy" => {
-            // `accuracy RTOL ATOL [dop853]`: the bundled scaled patch at these
-            // tolerances against itself at rtol 1e-12 and the direct model
+            // `accuracy RTOL ATOL [dp5|dop853] [MAX_STEP]`: the bundled scaled
+            // patch at these tolerances against itself at rtol 1e-12 and the
+            // direct model
             let f = |i: usize, d: f64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
-            accuracy(f(1, 1e-8), f(2, 1e-12), args.get(3).map(String::as_str));
+            let max_step = args.get(4).and_then(|s| s.parse().ok());
+            accuracy(
+                f(1, 1e-8),
+                f(2, 1e-12),
+                args.get(3).map(String::as_str),
+                max_step,
+            );
         }
         "once-direct" => {
             let r = direct_run(1e-8);
@@ -319,16 +326,19 @@ fn checksum() {
     }
 }
 
-/// The bundled scaled copying patch at `rtol`, `atol` (its own largest
-/// step): steps, rejections, evaluations, and the largest `|z − z_ref|`
-/// against the same patch at rtol 1e-12 (atol 1e-15 V) and against the
-/// direct model at rtol 1e-12.
-fn accuracy(rtol: f64, atol: f64, method: Option<&str>) {
-    let at = |rtol: f64, atol: f64, eighth: bool| {
+/// The bundled scaled copying patch at `rtol`, `atol` under Dormand–Prince
+/// 5(4) (or 8(5,3)), its own largest step or `max_step`: steps, rejections,
+/// evaluations, the largest `|z − z_ref|` against the same patch at rtol
+/// 1e-12 (atol 1e-15 V, its own largest step) and against the direct model
+/// at rtol 1e-12 (the peers' criterion), and the amplifiers' peaks against
+/// the rtol-1e-12 run's: the largest difference, relative to the reference.
+fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
+    let at = |rtol: f64, atol: f64, eighth: bool, step: Option<f64>| {
         let mut w = copying();
         if let Method::DormandPrince { max_step, .. } | Method::Dop853 { max_step, .. } =
             w.patch.run.method
         {
+            let max_step = step.or(max_step);
             w.patch.run.method = if eighth {
                 Method::Dop853 {
                     rtol,
@@ -345,21 +355,35 @@ fn accuracy(rtol: f64, atol: f64, method: Option<&str>) {
         }
         Workload::from_patch("copying", COPYING_SCALED, w.patch)
     };
-    let fine = at(1e-12, 1e-15, false).run();
+    let fine = at(1e-12, 1e-15, false, None).run();
     let z_fine: Vec<f64> = fine.trace("z").expect("z").problem_values().collect();
     let z_direct = direct_run(1e-12).z;
     let eighth = method == Some("dop853");
-    let rec = at(rtol, atol, eighth).run();
+    let rec = at(rtol, atol, eighth, max_step).run();
     let s = rec.stats;
+    let reference = 10.0; // the EAI-680's ±10 V
+    let (worst, name) = rec
+        .peaks
+        .iter()
+        .zip(&fine.peaks)
+        .map(|(a, b)| ((a.peak - b.peak).abs() / reference, &a.element))
+        .fold(
+            (0.0, None),
+            |m, (d, n)| if d > m.0 { (d, Some(n)) } else { m },
+        );
     println!(
-        "{} rtol {rtol:e} atol {atol:e}: {} steps, {} rejected, {} evaluations; \
-         max|z - z(rtol 1e-12)| {:.2e} in ({} steps), max|z - z_direct| {:.2e} in",
+        "{} rtol {rtol:e} atol {atol:e} max_step {}: {} steps, {} rejected, {} evaluations; \
+         max|z - z(rtol 1e-12)| {:.2e} in ({} steps), max|z - z_direct| {:.2e} in; \
+         peaks: largest difference {:.2e} of the reference ({})",
         if eighth { "DOP853" } else { "DP5" },
+        max_step.map_or("as bundled".to_string(), |m| format!("{m:e}")),
         s.steps,
         s.rejected,
         s.rhs_evals,
         z_error(&rec, &z_fine),
         fine.stats.steps,
         z_error(&rec, &z_direct),
+        worst,
+        name.map_or("none", String::as_str),
     );
 }

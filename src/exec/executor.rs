@@ -17,7 +17,7 @@ use super::rhs::StepEnd;
 use super::stepper::{for_method, Restart, State, Stepper};
 use super::{Control, Overloads, Resume, Rhs, RunError, RunPlan, Sample, Sampler};
 use crate::compile::Program;
-use crate::patch::Mode;
+use crate::patch::{Method, Mode};
 
 /// A state beyond this many machine units (or problem units on an unscaled
 /// patch) is taken as divergence.
@@ -155,6 +155,11 @@ impl<'p> Executor<'p> {
         let rhs = Rhs::new(prog);
         let sampler = Sampler::new(plan, &rhs);
         let end = StepEnd::new(&rhs);
+        // the accuracy the peaks are located to (a fixed step: the finest)
+        let rtol = match s.method {
+            Method::DormandPrince { rtol, .. } | Method::Dop853 { rtol, .. } => rtol,
+            Method::Rk4 { .. } => 0.0,
+        };
         Ok(Executor {
             plan,
             rhs,
@@ -165,7 +170,7 @@ impl<'p> Executor<'p> {
             end,
             events: Events::new(prog),
             sampler,
-            overloads: Overloads::new(prog.amplifiers()),
+            overloads: Overloads::new(prog.amplifiers(), rtol),
             clock: Clock {
                 rep: 0,
                 reps,

@@ -33,7 +33,9 @@ const END_PROBES: usize = 2;
 /// A crest is taken as located when the parabola through the three best
 /// probes promises no more than this, relative to the crest: far below the
 /// step's own error (the extension of DOP853 is of order 7, at the
-/// tolerances the patches use ~1e-10 relative).
+/// tolerances the patches use ~1e-10 relative). A run at a looser `rtol`
+/// locates its crests to a tenth of it ([`Overloads::new`]), still below
+/// the error of the trajectory they lie on.
 const CREST_TOL: f64 = 1e-9;
 
 /// A crest the parabola (with its uncertainty) puts no more than this,
@@ -41,7 +43,10 @@ const CREST_TOL: f64 = 1e-9;
 /// then stays within this of the true one, far below the four digits of an
 /// amplitude table. Without it every crest of a steady oscillation, tied
 /// with the peak to rounding, is located (the sine generator: 685 crests,
-/// 2 740 evaluations).
+/// 2 740 evaluations). A run at a looser `rtol` skips crests within `rtol`
+/// of the reference ([`Overloads::new`]): its trajectory, and so every
+/// peak read on it, is good to about that, and locating a crest more
+/// finely than the curve it lies on buys nothing.
 const SKIP_TOL: f64 = 1e-7;
 
 /// The amplifiers' peaks and overloads so far, one entry per amplifier in
@@ -51,6 +56,13 @@ const SKIP_TOL: f64 = 1e-7;
 pub struct Overloads {
     /// The amplifiers' output slots.
     slots: Vec<u32>,
+    /// A crest no higher than this above an output's peak, relative to
+    /// the reference, is not looked for: the larger of [`SKIP_TOL`] and
+    /// the run's `rtol`.
+    skip: f64,
+    /// A crest is located to this, relative to it: the larger of
+    /// [`CREST_TOL`] and a tenth of the run's `rtol`.
+    crest_tol: f64,
     /// The outputs at the point being taken in (scratch).
     now: Vec<f64>,
     /// Each output at the last three points of the trajectory since it
@@ -144,10 +156,17 @@ fn vertex(a: f64, ga: f64, b: f64, gb: f64, c: f64, gc: f64) -> Option<(f64, f64
 }
 
 impl Overloads {
-    /// Nothing seen yet, for `amplifiers` (output slots).
-    pub fn new(amplifiers: &[u32]) -> Self {
+    /// Nothing seen yet, for `amplifiers` (output slots), on a run whose
+    /// method keeps to the relative tolerance `rtol` (0: a fixed step,
+    /// none): a crest is looked for where it could top a peak by the
+    /// larger of [`SKIP_TOL`] and `rtol` of the reference, and located to
+    /// the larger of [`CREST_TOL`] and `rtol / 10` of its height. At the
+    /// bundled patches' `rtol` (1e-8 and tighter) those are the constants.
+    pub fn new(amplifiers: &[u32], rtol: f64) -> Self {
         let n = amplifiers.len();
         Overloads {
+            skip: SKIP_TOL.max(rtol),
+            crest_tol: CREST_TOL.max(0.1 * rtol),
             slots: amplifiers.to_vec(),
             now: vec![0.0; n],
             hist: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
@@ -204,7 +223,7 @@ impl Overloads {
             self.see_now(rhs.offset + t);
             return false;
         }
-        let skip = SKIP_TOL * rhs.prog.reference();
+        let skip = self.skip * rhs.prog.reference();
         let t_run = rhs.offset + t;
         // the histories share their times: the parabola's divisions once
         let most = self.known.iter().copied().max().unwrap_or(0);
@@ -379,7 +398,7 @@ impl Overloads {
                         let (ta, ga, tc, gc) = (th[l], g(l, v), th[r], g(r, v));
                         match vertex(ta, ga, tb, gb, tc, gc) {
                             // located, or unable to top the peak
-                            Some((x, q)) if q > top * (1.0 + CREST_TOL) => {
+                            Some((x, q)) if q > top * (1.0 + self.crest_tol) => {
                                 // keep the probe strictly inside the bracket
                                 let w = 1e-3 * (tc - ta);
                                 x.clamp(ta + w, tc - w)
