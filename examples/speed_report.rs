@@ -8,6 +8,8 @@
 //! cargo run --release --example speed_report -- peers ref.csv       # anacomp's rows of the peer table
 //! cargo run --release --example speed_report -- once         # one copying run (or `once FILE`), for /usr/bin/time -v, callgrind
 //! cargo run --release --example speed_report -- once-direct  # one direct-model run, rtol 1e-8
+//! cargo run --release --example speed_report -- accuracy 3e-3 1e-4 dop853 0.02   # z and peaks against rtol 1e-12
+//! cargo run --release --example speed_report -- config 3e-3 1e-4 dop853 0.02 20  # that setting, timed
 //! cargo run --release --example speed_report -- rhs          # 20 × 5001 bare right-hand sides of each
 //! cargo run --release --example speed_report -- sweep 100    # 100 copying runs on the rayon pool (`sweep 100 1e-4`: at rtol 1e-4 only)
 //! cargo run --release --example speed_report -- checksum     # a hash of every bundled patch's record
@@ -58,6 +60,30 @@ fn main() {
                 max_step,
             );
         }
+        "config" => {
+            // `config RTOL ATOL dp5|dop853 [MAX_STEP] [N]`: the bundled scaled
+            // patch so set, timed: best and median of N runs
+            let f = |i: usize, d: f64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
+            let eighth = args.get(3).map(String::as_str) == Some("dop853");
+            let w = scaled_at(
+                f(1, 1e-3),
+                f(2, 1e-6),
+                eighth,
+                args.get(4).and_then(|s| s.parse().ok()),
+            );
+            let s = w.run().stats;
+            let t = times(num(5, 20), || w.run());
+            println!(
+                "{}: {} steps, {} rejected, {} evaluations; best {:.2} ms, median {:.2} ms of {} runs",
+                w.name,
+                s.steps,
+                s.rejected,
+                s.rhs_evals,
+                t[0] * 1e3,
+                median(&t) * 1e3,
+                t.len()
+            );
+        }
         "once-direct" => {
             let r = direct_run(1e-8);
             println!("direct model rtol 1e-8: {:?}", r.stats);
@@ -84,7 +110,7 @@ fn main() {
         }
         other => {
             eprintln!(
-                "unknown command `{other}`: table, reference, peers, once, once-direct, rhs, sweep, checksum"
+                "unknown command `{other}`: table, reference, peers, once, once-direct, rhs, sweep, checksum, accuracy, config"
             );
             std::process::exit(2);
         }
@@ -229,7 +255,17 @@ fn peers(ref_path: &str, n: usize) {
     // step)
     let dop853 = [1e-3, 1e-4, 1e-5, 1e-6, 1e-8].map(copying_at);
     let dp5 = [1e-3, 1e-4, 1e-5].map(|rtol| as_dp5(copying_at(rtol)));
-    for w in dop853.iter().chain(&dp5) {
+    // the loosest settings found to keep z within the criterion (2e-5 in),
+    // as a user sets them in the patch's `run` (docs/speed.md, "Eighth
+    // round"): DOP853 at rtol 1e-2 and 3e-3 with atol 1e-4 V and longer
+    // steps, whose order resolves the sine generator in steps of 20–30 ms;
+    // 5(4) with atol 1e-5 V at the step that keeps the sine from growing
+    let loose = [
+        scaled_at(1e-2, 1e-4, true, Some(0.03)),
+        scaled_at(3e-3, 1e-4, true, Some(0.02)),
+        scaled_at(1e-3, 1e-5, false, Some(0.0048)),
+    ];
+    for w in dop853.iter().chain(&dp5).chain(&loose) {
         let rec = w.run();
         let t = times(n, || w.run())[0];
         println!(
@@ -326,6 +362,37 @@ fn checksum() {
     }
 }
 
+/// The bundled scaled copying patch with its method set to Dormand–Prince
+/// 8(5,3) (`eighth`) or 5(4) at `rtol`, `atol`, and `max_step` (none: the
+/// patch's own), as a user sets it in the patch's `run`.
+fn scaled_at(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>) -> Workload {
+    let mut w = copying();
+    if let Method::DormandPrince { max_step: m, .. } | Method::Dop853 { max_step: m, .. } =
+        w.patch.run.method
+    {
+        let max_step = max_step.or(m);
+        w.patch.run.method = if eighth {
+            Method::Dop853 {
+                rtol,
+                atol,
+                max_step,
+            }
+        } else {
+            Method::DormandPrince {
+                rtol,
+                atol,
+                max_step,
+            }
+        };
+    }
+    let name = format!(
+        "copying (scaled) {} rtol {rtol:e} atol {atol:e} max_step {}",
+        if eighth { "DOP853" } else { "DP5" },
+        max_step.map_or("as bundled".to_string(), |m| format!("{m:e}"))
+    );
+    Workload::from_patch(&name, COPYING_SCALED, w.patch)
+}
+
 /// The bundled scaled copying patch at `rtol`, `atol` under Dormand–Prince
 /// 5(4) (or 8(5,3)), its own largest step or `max_step`: steps, rejections,
 /// evaluations, the largest `|z − z_ref|` against the same patch at rtol
@@ -333,33 +400,11 @@ fn checksum() {
 /// at rtol 1e-12 (the peers' criterion), and the amplifiers' peaks against
 /// the rtol-1e-12 run's: the largest difference, relative to the reference.
 fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
-    let at = |rtol: f64, atol: f64, eighth: bool, step: Option<f64>| {
-        let mut w = copying();
-        if let Method::DormandPrince { max_step, .. } | Method::Dop853 { max_step, .. } =
-            w.patch.run.method
-        {
-            let max_step = step.or(max_step);
-            w.patch.run.method = if eighth {
-                Method::Dop853 {
-                    rtol,
-                    atol,
-                    max_step,
-                }
-            } else {
-                Method::DormandPrince {
-                    rtol,
-                    atol,
-                    max_step,
-                }
-            };
-        }
-        Workload::from_patch("copying", COPYING_SCALED, w.patch)
-    };
-    let fine = at(1e-12, 1e-15, false, None).run();
+    let fine = scaled_at(1e-12, 1e-15, false, None).run();
     let z_fine: Vec<f64> = fine.trace("z").expect("z").problem_values().collect();
     let z_direct = direct_run(1e-12).z;
     let eighth = method == Some("dop853");
-    let rec = at(rtol, atol, eighth, max_step).run();
+    let rec = scaled_at(rtol, atol, eighth, max_step).run();
     let s = rec.stats;
     let reference = 10.0; // the EAI-680's ±10 V
     let (worst, name) = rec
