@@ -400,11 +400,36 @@ fn scaled_at(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>) -> Workl
 /// at rtol 1e-12 (the peers' criterion), and the amplifiers' peaks against
 /// the rtol-1e-12 run's: the largest difference, relative to the reference.
 fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
-    let fine = scaled_at(1e-12, 1e-15, false, None).run();
+    // the sine generator's output recorded too: the cutting force's sine,
+    // which `z` hardly shows (10 % of an 8 lb force)
+    let with_sine = |mut w: Workload| {
+        w.patch.record.push(anacomp::patch::Trace {
+            label: "sin".into(),
+            signal: "SIN".into(),
+            unit: String::new(),
+            factor: 1.0,
+        });
+        Workload::from_patch(&w.name, COPYING_SCALED, w.patch)
+    };
+    let fine = with_sine(scaled_at(1e-12, 1e-15, false, None)).run();
     let z_fine: Vec<f64> = fine.trace("z").expect("z").problem_values().collect();
+    let sin_fine: Vec<f64> = fine.trace("sin").expect("sin").values.clone();
     let z_direct = direct_run(1e-12).z;
     let eighth = method == Some("dop853");
-    let rec = scaled_at(rtol, atol, eighth, max_step).run();
+    let rec = with_sine(scaled_at(rtol, atol, eighth, max_step)).run();
+    let sin = &rec.trace("sin").expect("sin").values;
+    let amplitude = sin_fine.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+    let sin_err = sin
+        .iter()
+        .zip(&sin_fine)
+        .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()))
+        / amplitude;
+    let sin_end = sin
+        .iter()
+        .rev()
+        .take(40)
+        .fold(0.0, |m: f64, v| m.max(v.abs()))
+        / amplitude;
     let s = rec.stats;
     let reference = 10.0; // the EAI-680's ±10 V
     let (worst, name) = rec
@@ -419,7 +444,8 @@ fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
     println!(
         "{} rtol {rtol:e} atol {atol:e} max_step {}: {} steps, {} rejected, {} evaluations; \
          max|z - z(rtol 1e-12)| {:.2e} in ({} steps), max|z - z_direct| {:.2e} in; \
-         peaks: largest difference {:.2e} of the reference ({})",
+         peaks: largest difference {:.2e} of the reference ({}); \
+         the sine SIN: largest difference {:.1} % of its amplitude, amplitude at the end {:.1} %",
         if eighth { "DOP853" } else { "DP5" },
         max_step.map_or("as bundled".to_string(), |m| format!("{m:e}")),
         s.steps,
@@ -430,5 +456,7 @@ fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
         z_error(&rec, &z_direct),
         worst,
         name.map_or("none", String::as_str),
+        100.0 * sin_err,
+        100.0 * sin_end,
     );
 }
