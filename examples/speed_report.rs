@@ -246,9 +246,13 @@ fn read_reference(path: &str) -> Vec<f64> {
 /// anacomp's rows of the peer table, tab-separated:
 /// `peer, configuration, best wall s of n runs, rhs evals, max|z − z_ref|`
 /// (the best, as the Python peers' best of 3: on a shared machine the
-/// minimum is the least disturbed run).
+/// minimum is the least disturbed run), and for the patch's rows two more:
+/// the sine generator's largest difference from the rtol-1e-12 run and its
+/// amplitude at the end, both as fractions of its amplitude (a run counts
+/// for the peers' ratio only if it keeps the sine as well as `z`).
 fn peers(ref_path: &str, n: usize) {
     let z_ref = read_reference(ref_path);
+    let sine = Sine::reference();
     // the bundled DOP853 at several tolerances, then the same patch under
     // Dormand–Prince 5(4), its method before: at loose tolerances its cheaper
     // steps win (DOP853 sits at the patch's max_step there, 12 evaluations a
@@ -257,19 +261,25 @@ fn peers(ref_path: &str, n: usize) {
     let dp5 = [1e-3, 1e-4, 1e-5].map(|rtol| as_dp5(copying_at(rtol)));
     // the loosest settings found to keep z within the criterion (2e-5 in),
     // as a user sets them in the patch's `run` (docs/speed.md, "Eighth
-    // round"): DOP853 at rtol 1e-2 and 3e-3 with atol 1e-4 V and longer
-    // steps, whose order resolves the sine generator in steps of 20–30 ms;
-    // 5(4) with atol 1e-5 V at the step that keeps the sine from growing
+    // round"): DOP853 at rtol 1e-2 and 3e-3 with atol 1e-4 V and steps of
+    // 20–30 ms (computer time), 5(4) with atol 1e-5 V at 4.8 ms. All three
+    // keep z but lose the sine (DOP853 damps it to nothing in steps that
+    // long, 5(4) bends it: the SIN columns say how much); the fourth is
+    // the longest step found that keeps both: DOP853 at 7 ms keeps SIN
+    // within 1.0 % of its amplitude (7.5 ms 1.8 %, 8 ms 3.0 %, 11 ms 35 %:
+    // `speed_report accuracy 1e-3 1e-6 dop853 0.007`)
     let loose = [
         scaled_at(1e-2, 1e-4, true, Some(0.03)),
         scaled_at(3e-3, 1e-4, true, Some(0.02)),
         scaled_at(1e-3, 1e-5, false, Some(0.0048)),
+        scaled_at(1e-3, 1e-6, true, Some(0.007)),
     ];
     for w in dop853.iter().chain(&dp5).chain(&loose) {
         let rec = w.run();
         let t = times(n, || w.run())[0];
+        let (sin_err, sin_end) = sine.error(w);
         println!(
-            "anacomp\t{}, {} steps\t{t:.6e}\t{}\t{:.3e}",
+            "anacomp\t{}, {} steps\t{t:.6e}\t{}\t{:.3e}\t{sin_err:.4}\t{sin_end:.4}",
             w.name,
             rec.stats.steps,
             rec.stats.rhs_evals,
@@ -285,6 +295,60 @@ fn peers(ref_path: &str, n: usize) {
             d.stats.rhs_evals,
             direct_z_error(&d, &z_ref)
         );
+    }
+}
+
+/// The workload with the sine generator's output SIN recorded too: the
+/// cutting force's sine, which `z` hardly shows (10 % of an 8 lb force).
+/// Recording changes no number of the run.
+fn with_sine(w: &Workload) -> Workload {
+    let mut patch = w.patch.clone();
+    patch.record.push(anacomp::patch::Trace {
+        label: "sin".into(),
+        signal: "SIN".into(),
+        unit: String::new(),
+        factor: 1.0,
+    });
+    Workload::from_patch(&w.name, COPYING_SCALED, patch)
+}
+
+/// The sine generator's output in the scaled patch at rtol 1e-12 (atol
+/// 1e-15 V, its own largest step), against which a run's sine is judged.
+struct Sine {
+    fine: Vec<f64>,
+    amplitude: f64,
+}
+
+impl Sine {
+    fn reference() -> Sine {
+        Sine::of(&with_sine(&scaled_at(1e-12, 1e-15, false, None)).run())
+    }
+
+    fn of(fine: &anacomp::exec::Record) -> Sine {
+        let fine = fine.trace("sin").expect("sin").values.clone();
+        let amplitude = fine.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        Sine { fine, amplitude }
+    }
+
+    /// The largest difference of the run's sine from the reference's, and
+    /// its amplitude over the last 40 samples (longer than its period), both
+    /// as fractions of the reference's amplitude.
+    fn error(&self, w: &Workload) -> (f64, f64) {
+        self.error_of(&with_sine(w).run())
+    }
+
+    fn error_of(&self, rec: &anacomp::exec::Record) -> (f64, f64) {
+        let sin = &rec.trace("sin").expect("sin").values;
+        let err = sin
+            .iter()
+            .zip(&self.fine)
+            .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
+        let end = sin
+            .iter()
+            .rev()
+            .take(40)
+            .fold(0.0, |m: f64, v| m.max(v.abs()));
+        (err / self.amplitude, end / self.amplitude)
     }
 }
 
@@ -400,36 +464,13 @@ fn scaled_at(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>) -> Workl
 /// at rtol 1e-12 (the peers' criterion), and the amplifiers' peaks against
 /// the rtol-1e-12 run's: the largest difference, relative to the reference.
 fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
-    // the sine generator's output recorded too: the cutting force's sine,
-    // which `z` hardly shows (10 % of an 8 lb force)
-    let with_sine = |mut w: Workload| {
-        w.patch.record.push(anacomp::patch::Trace {
-            label: "sin".into(),
-            signal: "SIN".into(),
-            unit: String::new(),
-            factor: 1.0,
-        });
-        Workload::from_patch(&w.name, COPYING_SCALED, w.patch)
-    };
-    let fine = with_sine(scaled_at(1e-12, 1e-15, false, None)).run();
+    let fine = with_sine(&scaled_at(1e-12, 1e-15, false, None)).run();
+    let sine = Sine::of(&fine);
     let z_fine: Vec<f64> = fine.trace("z").expect("z").problem_values().collect();
-    let sin_fine: Vec<f64> = fine.trace("sin").expect("sin").values.clone();
     let z_direct = direct_run(1e-12).z;
     let eighth = method == Some("dop853");
-    let rec = with_sine(scaled_at(rtol, atol, eighth, max_step)).run();
-    let sin = &rec.trace("sin").expect("sin").values;
-    let amplitude = sin_fine.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
-    let sin_err = sin
-        .iter()
-        .zip(&sin_fine)
-        .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()))
-        / amplitude;
-    let sin_end = sin
-        .iter()
-        .rev()
-        .take(40)
-        .fold(0.0, |m: f64, v| m.max(v.abs()))
-        / amplitude;
+    let rec = with_sine(&scaled_at(rtol, atol, eighth, max_step)).run();
+    let (sin_err, sin_end) = sine.error_of(&rec);
     let s = rec.stats;
     let reference = 10.0; // the EAI-680's ±10 V
     let (worst, name) = rec

@@ -292,38 +292,61 @@ def bench(peer, config, fn, t_ref, z_ref, repeats):
         signal.alarm(0)
 
 
-def table(path, accuracy):
+def table(path, accuracy, sine_accuracy=0.02):
     """The Markdown table of the rows in `path`, and the fastest configuration
-    of each peer whose max|z - z_ref| is within `accuracy`."""
+    of each peer whose max|z - z_ref| is within `accuracy`. anacomp's patch
+    rows carry the sine generator's output SIN too (its largest difference
+    from the rtol-1e-12 run and its amplitude at the end, fractions of its
+    amplitude): such a row counts only if its SIN is within `sine_accuracy`
+    as well (the cutting force's sine hardly shows in z); the fastest by z
+    alone is printed beside it, labelled as losing the sine."""
     rows, failed = [], []
     for line in open(path, encoding="utf-8"):
         parts = line.rstrip("\n").split("\t")
-        if len(parts) == 5:
-            rows.append((parts[0], parts[1], float(parts[2]), int(parts[3]), float(parts[4])))
+        if len(parts) in (5, 7):
+            sine = (float(parts[5]), float(parts[6])) if len(parts) == 7 else None
+            rows.append((parts[0], parts[1], float(parts[2]), int(parts[3]), float(parts[4]), sine))
         elif len(parts) == 3:
             failed.append(parts)
-    print("| peer | configuration | wall time | rhs evaluations | max\\|z − z_ref\\| (in) |")
-    print("|---|---|---|---|---|")
-    for peer, cfg, wall, nfev, err in rows:
-        print(f"| {peer} | {cfg} | {wall * 1e3:.1f} ms | {nfev} | {err:.1e} |")
+    print("| peer | configuration | wall time | rhs evaluations | max\\|z − z_ref\\| (in) "
+          "| SIN: largest difference, amplitude at the end |")
+    print("|---|---|---|---|---|---|")
+    for peer, cfg, wall, nfev, err, sine in rows:
+        s = "—" if sine is None else f"{sine[0] * 100:.1f} %, {sine[1] * 100:.0f} %"
+        print(f"| {peer} | {cfg} | {wall * 1e3:.1f} ms | {nfev} | {err:.1e} | {s} |")
     for peer, cfg, why in failed:
-        print(f"| {peer} | {cfg} | {why} | | |")
+        print(f"| {peer} | {cfg} | {why} | | | |")
     print()
-    best = {}
-    for peer, cfg, wall, nfev, err in rows:
-        if err <= accuracy and (peer not in best or wall < best[peer][1]):
-            best[peer] = (cfg, wall, err)
-    print(f"Fastest configuration of each within max|z − z_ref| ≤ {accuracy:g} in:")
+
+    def fastest(keep):
+        best = {}
+        for peer, cfg, wall, nfev, err, sine in rows:
+            if keep(err, sine) and (peer not in best or wall < best[peer][1]):
+                best[peer] = (cfg, wall, err, sine)
+        return best
+
+    def sine_text(sine):
+        return "" if sine is None else f", SIN {sine[0] * 100:.1f} % off, {sine[1] * 100:.0f} % at the end"
+
+    best = fastest(lambda err, sine: err <= accuracy and (sine is None or sine[0] <= sine_accuracy))
+    by_z = fastest(lambda err, sine: err <= accuracy)
+    print(f"Fastest configuration of each within max|z − z_ref| ≤ {accuracy:g} in "
+          f"(anacomp's patch: and its sine SIN within {sine_accuracy * 100:g} % of its amplitude):")
     print()
-    for peer, (cfg, wall, err) in best.items():
-        print(f"- {peer}: {cfg}: {wall * 1e3:.1f} ms ({err:.1e} in)")
-    if "anacomp" in best:
-        others = [(w, p, c) for p, (c, w, _) in best.items() if p not in ("anacomp", "anacomp-direct")]
-        if others:
-            w, p, c = min(others)
-            ratio = w / best["anacomp"][1]
-            print()
-            print(f"anacomp (patch) against the fastest peer ({p}, {c}): {ratio:.0f}× faster")
+    for peer, (cfg, wall, err, sine) in best.items():
+        print(f"- {peer}: {cfg}: {wall * 1e3:.1f} ms ({err:.1e} in{sine_text(sine)})")
+        zc, zw, ze, zs = by_z[peer]
+        if zc != cfg:
+            print(f"  (fastest by z alone, losing the sine: {zc}: {zw * 1e3:.1f} ms "
+                  f"({ze:.1e} in{sine_text(zs)}))")
+    others = [(w, p, c) for p, (c, w, _, _) in best.items() if p not in ("anacomp", "anacomp-direct")]
+    if "anacomp" in best and others:
+        w, p, c = min(others)
+        print()
+        print(f"anacomp (patch) against the fastest peer ({p}, {c}): "
+              f"{w / best['anacomp'][1]:.1f}× faster")
+        if by_z["anacomp"][0] != best["anacomp"][0]:
+            print(f"(by z alone, losing the sine: {w / by_z['anacomp'][1]:.1f}×)")
 
 
 def main():
