@@ -10,6 +10,7 @@
 //! cargo run --release --example speed_report -- once-direct  # one direct-model run, rtol 1e-8
 //! cargo run --release --example speed_report -- accuracy 3e-3 1e-4 dop853 0.02   # z and peaks against rtol 1e-12
 //! cargo run --release --example speed_report -- config 3e-3 1e-4 dop853 0.02 20  # that setting, timed
+//! cargo run --release --example speed_report -- exact-sine 1e-2 1e-4 dop853 0.03   # the sine exact: what it would buy
 //! cargo run --release --example speed_report -- rhs          # 20 × 5001 bare right-hand sides of each
 //! cargo run --release --example speed_report -- sweep 100    # 100 copying runs on the rayon pool (`sweep 100 1e-4`: at rtol 1e-4 only)
 //! cargo run --release --example speed_report -- checksum     # a hash of every bundled patch's record
@@ -84,6 +85,19 @@ fn main() {
                 t.len()
             );
         }
+        "exact-sine" => {
+            // `exact-sine RTOL ATOL dp5|dop853 MAX_STEP [N]`: what integrating
+            // the sine generator exactly would buy (docs/speed.md, "Eighth
+            // round")
+            let f = |i: usize, d: f64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
+            exact_sine(
+                f(1, 1e-3),
+                f(2, 1e-6),
+                args.get(3).map(String::as_str) == Some("dop853"),
+                args.get(4).and_then(|s| s.parse().ok()),
+                num(5, 10),
+            );
+        }
         "once-direct" => {
             let r = direct_run(1e-8);
             println!("direct model rtol 1e-8: {:?}", r.stats);
@@ -110,7 +124,7 @@ fn main() {
         }
         other => {
             eprintln!(
-                "unknown command `{other}`: table, reference, peers, once, once-direct, rhs, sweep, checksum, accuracy, config"
+                "unknown command `{other}`: table, reference, peers, once, once-direct, rhs, sweep, checksum, accuracy, config, exact-sine"
             );
             std::process::exit(2);
         }
@@ -300,7 +314,8 @@ fn peers(ref_path: &str, n: usize) {
 
 /// The workload with the sine generator's output SIN recorded too: the
 /// cutting force's sine, which `z` hardly shows (10 % of an 8 lb force).
-/// Recording changes no number of the run.
+/// Recording changes no number of the run. Compiled unchecked: `w`'s
+/// patch compiled already (checked, or for `exact-sine` deliberately not).
 fn with_sine(w: &Workload) -> Workload {
     let mut patch = w.patch.clone();
     patch.record.push(anacomp::patch::Trace {
@@ -309,7 +324,20 @@ fn with_sine(w: &Workload) -> Workload {
         unit: String::new(),
         factor: 1.0,
     });
-    Workload::from_patch(&w.name, COPYING_SCALED, patch)
+    unchecked(&w.name, patch)
+}
+
+/// A workload compiled without validation.
+fn unchecked(name: &str, patch: anacomp::patch::Patch) -> Workload {
+    let prog = anacomp::compile::compile_unchecked(&patch).expect("compiles");
+    let plan = anacomp::exec::RunPlan::from_patch(&patch, &prog).expect("plan");
+    Workload {
+        name: name.into(),
+        what: String::new(),
+        patch,
+        prog,
+        plan,
+    }
 }
 
 /// The sine generator's output in the scaled patch at rtol 1e-12 (atol
@@ -497,6 +525,90 @@ fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
         z_error(&rec, &z_direct),
         worst,
         name.map_or("none", String::as_str),
+        100.0 * sin_err,
+        100.0 * sin_end,
+    );
+}
+
+/// The scaled copying patch at these settings with its sine generator
+/// (S, NS, SIN_p0, SIN, CS, NCS: `SIN = 8 sin 200t` V, computer time)
+/// replaced by a sine function generator of a ramp, `SIN = 0.8 · 10
+/// sin(π T/10)`, `T = (2000/π) t` V: a ramp is integrated exactly by every
+/// Runge–Kutta method, so the rest of the patch sees the exact sine at
+/// every stage, as integrating the linear block exactly would give it. An
+/// experiment, not a patch for a real machine (the ramp leaves the
+/// machine's range within 16 ms; the ideal machine does not clip it).
+/// Prints what `accuracy` does (z against the direct model, SIN against
+/// the rtol-1e-12 run of the bundled patch) and the best wall time of `n`.
+fn exact_sine(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>, n: usize) {
+    use anacomp::patch::{Element, FixedFunction, Input};
+    let sine = Sine::reference();
+    let z_ref = direct_run(1e-12).z;
+    let mut patch = scaled_at(rtol, atol, eighth, max_step).patch;
+    let loop_ids = ["S", "NS", "SIN_p0", "SIN", "CS", "CS_ic", "NCS"];
+    patch
+        .elements
+        .0
+        .retain(|(id, _)| !loop_ids.contains(&id.as_str()));
+    let input = |from: &str| Input {
+        from: from.into(),
+        gain: 10.0,
+        note: None,
+    };
+    // T' = 10 · 10 · 0.6366… · 10 V/s: ten inputs of gain 10 from −(2/π)·(−REF)
+    let rate = 2.0 / std::f64::consts::PI;
+    patch.elements.0.extend([
+        (
+            "T_p".to_string(),
+            Element::Pot {
+                input: "-REF".into(),
+                setting: rate,
+                note: None,
+            },
+        ),
+        (
+            "T_RAMP".to_string(),
+            Element::Integrator {
+                inputs: (0..10).map(|_| input("T_p")).collect(),
+                ic: None,
+                note: None,
+            },
+        ),
+        (
+            "FSIN".to_string(),
+            Element::Function {
+                function: FixedFunction::Sin,
+                input: "T_RAMP".into(),
+                note: None,
+            },
+        ),
+        (
+            "SIN".to_string(),
+            Element::Pot {
+                input: "FSIN".into(),
+                setting: 0.8,
+                note: None,
+            },
+        ),
+    ]);
+    // compiled unchecked: the ramp's pot is set to 2/π exactly, not to a
+    // pot's 4 decimals (which would turn the phase by 0.3 rad in 50 s)
+    let w = unchecked("copying (scaled), the sine exact", patch);
+    let rec = with_sine(&w).run();
+    let (sin_err, sin_end) = sine.error_of(&rec);
+    let t = times(n, || w.run())[0];
+    let s = rec.stats;
+    println!(
+        "the sine exact, {} rtol {rtol:e} atol {atol:e} max_step {}: {} steps, {} rejected, \
+         {} evaluations, best {:.2} ms of {n}; max|z - z_direct| {:.2e} in; \
+         the sine SIN: largest difference {:.2} % of its amplitude, amplitude at the end {:.1} %",
+        if eighth { "DOP853" } else { "DP5" },
+        max_step.map_or("as bundled".to_string(), |m| format!("{m:e}")),
+        s.steps,
+        s.rejected,
+        s.rhs_evals,
+        t * 1e3,
+        z_error(&rec, &z_ref),
         100.0 * sin_err,
         100.0 * sin_end,
     );
