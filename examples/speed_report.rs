@@ -9,7 +9,7 @@
 //! cargo run --release --example speed_report -- once         # one copying run (or `once FILE`), for /usr/bin/time -v, callgrind
 //! cargo run --release --example speed_report -- once-direct  # one direct-model run, rtol 1e-8
 //! cargo run --release --example speed_report -- accuracy 3e-3 1e-4 dop853 0.02   # z and peaks against rtol 1e-12
-//! cargo run --release --example speed_report -- config 3e-3 1e-4 dop853 0.02 20  # that setting, timed
+//! cargo run --release --example speed_report -- config 3e-3 1e-4 dop853 0.02 20  # that setting, timed (dp5x: 5(4) with run.exact_linear)
 //! cargo run --release --example speed_report -- exact-sine 1e-2 1e-4 dop853 0.03   # the sine exact: what it would buy
 //! cargo run --release --example speed_report -- rhs          # 20 × 5001 bare right-hand sides of each
 //! cargo run --release --example speed_report -- sweep 100    # 100 copying runs on the rayon pool (`sweep 100 1e-4`: at rtol 1e-4 only)
@@ -66,11 +66,14 @@ fn main() {
             // patch so set, timed: best and median of N runs
             let f = |i: usize, d: f64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
             let eighth = args.get(3).map(String::as_str) == Some("dop853");
-            let w = scaled_at(
-                f(1, 1e-3),
-                f(2, 1e-6),
-                eighth,
-                args.get(4).and_then(|s| s.parse().ok()),
+            let w = exact_if(
+                scaled_at(
+                    f(1, 1e-3),
+                    f(2, 1e-6),
+                    eighth,
+                    args.get(4).and_then(|s| s.parse().ok()),
+                ),
+                args.get(3).map(String::as_str) == Some("dp5x"),
             );
             let s = w.run().stats;
             let t = times(num(5, 20), || w.run());
@@ -287,6 +290,12 @@ fn peers(ref_path: &str, n: usize) {
         scaled_at(3e-3, 1e-4, true, Some(0.02)),
         scaled_at(1e-3, 1e-5, false, Some(0.0048)),
         scaled_at(1e-3, 1e-6, true, Some(0.007)),
+        // the sine generator integrated exactly (`run.exact_linear`): the
+        // step is no longer the sine's; 22 ms keeps the slide's mode
+        // (ZD, Z, THD, TH, P1, P2) within 5(4)'s stability (`anacomp run`
+        // warns above 22.5 ms)
+        exact_if(scaled_at(3e-3, 1e-5, false, Some(0.022)), true),
+        exact_if(scaled_at(1e-2, 1e-5, false, Some(0.022)), true),
     ];
     for w in dop853.iter().chain(&dp5).chain(&loose) {
         let rec = w.run();
@@ -485,6 +494,17 @@ fn scaled_at(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>) -> Workl
     Workload::from_patch(&name, COPYING_SCALED, w.patch)
 }
 
+/// The workload with `run.exact_linear` set (`exact`): its sine generator
+/// integrated exactly (5(4) only).
+fn exact_if(w: Workload, exact: bool) -> Workload {
+    if !exact {
+        return w;
+    }
+    let mut patch = w.patch;
+    patch.run.exact_linear = true;
+    Workload::from_patch(&format!("{}, exact_linear", w.name), COPYING_SCALED, patch)
+}
+
 /// The bundled scaled copying patch at `rtol`, `atol` under Dormand–Prince
 /// 5(4) (or 8(5,3)), its own largest step or `max_step`: steps, rejections,
 /// evaluations, the largest `|z − z_ref|` against the same patch at rtol
@@ -497,7 +517,11 @@ fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
     let z_fine: Vec<f64> = fine.trace("z").expect("z").problem_values().collect();
     let z_direct = direct_run(1e-12).z;
     let eighth = method == Some("dop853");
-    let rec = with_sine(&scaled_at(rtol, atol, eighth, max_step)).run();
+    let rec = with_sine(&exact_if(
+        scaled_at(rtol, atol, eighth, max_step),
+        method == Some("dp5x"),
+    ))
+    .run();
     let (sin_err, sin_end) = sine.error_of(&rec);
     let s = rec.stats;
     let reference = 10.0; // the EAI-680's ±10 V

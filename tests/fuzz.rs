@@ -429,6 +429,7 @@ fn patch(finite: bool) -> impl Strategy<Value = Patch> {
                 schedule,
                 repetitive,
                 max_steps: None,
+                exact_linear: false,
             },
         );
     let trace = (text(), ids(), text(), n()).prop_map(|(label, signal, unit, factor)| Trace {

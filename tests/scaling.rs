@@ -919,6 +919,7 @@ fn random_case(seed: u64, on_grid: bool) -> Case {
             schedule: vec![],
             repetitive: None,
             max_steps: None,
+            exact_linear: false,
         },
     };
     let sheet = Sheet {

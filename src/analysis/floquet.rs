@@ -167,6 +167,7 @@ pub fn monodromy(
         schedule: Vec::new(),
         repetitive: None,
         max_steps: None,
+        exact_linear: false,
     };
     let steps: Vec<f64> = states
         .iter()

@@ -172,8 +172,20 @@ pub fn check(
     let op = state_at(prog, plan, 0.0)?;
     let s = stability(prog, &op)?;
     let ts = s.time_scale;
+    // an oscillator integrated exactly (`run.exact_linear`) is no mode the
+    // steps change
+    let exact = match (plan.settings.exact_linear, method) {
+        (true, Method::DormandPrince { .. }) => crate::exec::stepper::Exact::find(prog),
+        _ => None,
+    };
     let mut out = Vec::new();
     for m in &s.modes {
+        let states = &s.blocks[m.block].states;
+        if let Some(e) = &exact {
+            if states.iter().all(|&k| e.is_exact(k)) {
+                continue;
+            }
+        }
         let lc = m.lambda / ts; // per computer second
         let true_step = |k: f64| (k * lc.re).exp();
         let amp = amplification(method, lc * h);

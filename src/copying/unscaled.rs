@@ -789,6 +789,7 @@ pub fn unscaled_patch_with_input(
             schedule: Vec::new(),
             repetitive: None,
             max_steps: None,
+            exact_linear: false,
         },
     })
 }

@@ -3,7 +3,7 @@
 //! Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.4–II.6, their DOPRI5).
 
 use super::adaptive::{Adaptive, StepControl};
-use super::{Restart, State, Stepper};
+use super::{Exact, Restart, State, Stepper};
 use crate::exec::tableau::dp;
 use crate::exec::{Rhs, RunError};
 
@@ -18,6 +18,8 @@ pub struct DormandPrince {
     stage: State,
     /// The step's end (the FSAL stage 7 is `end.f`).
     end: State,
+    /// The oscillators integrated exactly (`run.exact_linear`), if any.
+    exact: Option<Exact>,
 }
 
 impl DormandPrince {
@@ -36,7 +38,16 @@ impl DormandPrince {
             k: [v(), v(), v(), v(), v(), v()],
             stage: State::new(n),
             end: State::new(n),
+            exact: None,
         }
+    }
+
+    /// The same, with `exact`'s oscillators set from their solution at
+    /// every stage point, at the step's end and in the dense output, and
+    /// left out of the error norm.
+    pub fn with_exact(mut self, exact: Option<Exact>) -> Self {
+        self.exact = exact;
+        self
     }
 }
 
@@ -66,6 +77,9 @@ impl Stepper for DormandPrince {
         ];
         for (s, row) in rows.iter().enumerate() {
             stage_point(&mut self.stage.x, &cur.x, &cur.f, &self.k, row, h);
+            if let Some(e) = &self.exact {
+                e.set(rhs.operate, dp::C[s + 1] * h, &cur.x, &mut self.stage.x);
+            }
             rhs.eval_rates(rhs.t + dp::C[s + 1] * h, &self.stage.x, &mut self.stage.f)?;
             std::mem::swap(&mut self.k[s], &mut self.stage.f);
         }
@@ -84,8 +98,14 @@ impl Stepper for DormandPrince {
             xn[i] = x[i]
                 + h * (b[0] * f[i] + b[2] * k1[i] + b[3] * k2[i] + b[4] * k3[i] + b[5] * k4[i]);
         }
+        if let Some(e) = &self.exact {
+            e.set(rhs.operate, h, &cur.x, &mut self.end.x);
+        }
         rhs.eval(rhs.t + h, &self.end.x, &mut self.end.f)?;
         let e = dp::E;
+        // an exact oscillator's states count for nothing (0), the others
+        // as they are (1: the product is exact, the sum unchanged)
+        let mask = self.exact.as_ref().map(|e| &e.mask[..n]);
         let (xn, fnew) = (&self.end.x[..n], &self.end.f[..n]);
         let mut err2 = 0.0;
         for i in 0..n {
@@ -96,6 +116,10 @@ impl Stepper for DormandPrince {
                     + e[4] * k3[i]
                     + e[5] * k4[i]
                     + e[6] * fnew[i]);
+            let est = match mask {
+                Some(m) => est * m[i],
+                None => est,
+            };
             let sk = self.adapt.weight(i, x[i], xn[i]);
             err2 += (est / sk).powi(2);
         }
@@ -115,7 +139,7 @@ impl Stepper for DormandPrince {
     /// `CONTD5`), from the step's stages: no evaluation.
     fn interpolate(
         &mut self,
-        _rhs: &mut Rhs,
+        rhs: &mut Rhs,
         cur: &State,
         theta: f64,
         h: f64,
@@ -137,6 +161,9 @@ impl Stepper for DormandPrince {
                     + d[5] * self.k[4][i]
                     + d[6] * self.end.f[i]);
             *out = y0 + theta * (r2 + s1 * (r3 + theta * (r4 + s1 * r5)));
+        }
+        if let Some(e) = &self.exact {
+            e.set(rhs.operate, theta * h, &cur.x, out);
         }
         Ok(())
     }

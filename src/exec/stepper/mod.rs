@@ -11,10 +11,12 @@
 mod adaptive;
 pub mod dop853;
 mod dormand_prince;
+pub mod exact;
 mod rk4;
 
 pub use dop853::Dop853;
 pub use dormand_prince::DormandPrince;
+pub use exact::Exact;
 pub use rk4::Rk4;
 
 use super::{Rhs, RunError};
@@ -111,6 +113,13 @@ pub fn for_method(
     positive: impl Fn(f64, &str) -> Result<(), RunError>,
 ) -> Result<Box<dyn Stepper>, RunError> {
     let n = prog.n_states();
+    if s.exact_linear && !matches!(s.method, Method::DormandPrince { .. }) {
+        return Err(RunError::Settings(
+            "run.exact_linear needs method DormandPrince (the 5(4) pair): the other methods \
+             integrate every state by their stages"
+                .into(),
+        ));
+    }
     Ok(match s.method {
         Method::Rk4 { step } => {
             positive(step, "the RK4 step")?;
@@ -122,7 +131,12 @@ pub fn for_method(
             max_step,
         } => {
             let m = adaptive(s, &positive, rtol, atol, max_step)?;
-            Box::new(DormandPrince::new(rtol, atol, m, n))
+            let exact = if s.exact_linear {
+                Exact::find(prog)
+            } else {
+                None
+            };
+            Box::new(DormandPrince::new(rtol, atol, m, n).with_exact(exact))
         }
         Method::Dop853 {
             rtol,

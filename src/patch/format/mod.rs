@@ -562,6 +562,14 @@ pub struct RunSettings {
     /// [`DEFAULT_MAX_STEPS`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_steps: Option<u64>,
+    /// Integrate each linear, autonomous oscillator of the patch (two
+    /// integrators whose inputs come, through summers, inverters and pots,
+    /// only from each other and the references, with complex eigenvalues:
+    /// a sine generator) exactly instead of by the method's stages, so that
+    /// it no longer bounds the step (`docs/executor.md`). Dormand–Prince
+    /// 5(4) on the ideal machine only; off by default.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub exact_linear: bool,
 }
 
 /// The step budget of a run that sets none: 10⁸ steps, minutes of

@@ -109,6 +109,7 @@ impl Scaler<'_> {
             }),
             // the same steps of problem time: the budget carries over
             max_steps: old.max_steps,
+            exact_linear: old.exact_linear,
         };
         let rep = RunReport {
             duration: (old.duration, run.duration),
