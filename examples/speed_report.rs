@@ -8,6 +8,9 @@
 //! cargo run --release --example speed_report -- peers ref.csv       # anacomp's rows of the peer table
 //! cargo run --release --example speed_report -- once         # one copying run (or `once FILE`), for /usr/bin/time -v, callgrind
 //! cargo run --release --example speed_report -- once-direct  # one direct-model run, rtol 1e-8
+//! cargo run --release --example speed_report -- accuracy 3e-3 1e-4 dop853 0.02   # z and peaks against rtol 1e-12
+//! cargo run --release --example speed_report -- config 3e-3 1e-4 dop853 0.02 20  # that setting, timed (dp5x: 5(4) with run.exact_linear)
+//! cargo run --release --example speed_report -- exact-sine 1e-2 1e-4 dop853 0.03   # the sine exact: what it would buy
 //! cargo run --release --example speed_report -- rhs          # 20 × 5001 bare right-hand sides of each
 //! cargo run --release --example speed_report -- sweep 100    # 100 copying runs on the rayon pool (`sweep 100 1e-4`: at rtol 1e-4 only)
 //! cargo run --release --example speed_report -- checksum     # a hash of every bundled patch's record
@@ -58,6 +61,46 @@ fn main() {
                 max_step,
             );
         }
+        "config" => {
+            // `config RTOL ATOL dp5|dop853 [MAX_STEP] [N]`: the bundled scaled
+            // patch so set, timed: best and median of N runs
+            let f = |i: usize, d: f64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
+            let eighth = args.get(3).map(String::as_str) == Some("dop853");
+            let w = exact_if(
+                scaled_at(
+                    f(1, 1e-3),
+                    f(2, 1e-6),
+                    eighth,
+                    args.get(4).and_then(|s| s.parse().ok()),
+                ),
+                args.get(3).map(String::as_str) == Some("dp5x"),
+            );
+            let s = w.run().stats;
+            let t = times(num(5, 20), || w.run());
+            println!(
+                "{}: {} steps, {} rejected, {} evaluations; best {:.2} ms, median {:.2} ms of {} runs",
+                w.name,
+                s.steps,
+                s.rejected,
+                s.rhs_evals,
+                t[0] * 1e3,
+                median(&t) * 1e3,
+                t.len()
+            );
+        }
+        "exact-sine" => {
+            // `exact-sine RTOL ATOL dp5|dop853 MAX_STEP [N]`: what integrating
+            // the sine generator exactly would buy (docs/speed.md, "Eighth
+            // round")
+            let f = |i: usize, d: f64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
+            exact_sine(
+                f(1, 1e-3),
+                f(2, 1e-6),
+                args.get(3).map(String::as_str) == Some("dop853"),
+                args.get(4).and_then(|s| s.parse().ok()),
+                num(5, 10),
+            );
+        }
         "once-direct" => {
             let r = direct_run(1e-8);
             println!("direct model rtol 1e-8: {:?}", r.stats);
@@ -84,7 +127,7 @@ fn main() {
         }
         other => {
             eprintln!(
-                "unknown command `{other}`: table, reference, peers, once, once-direct, rhs, sweep, checksum"
+                "unknown command `{other}`: table, reference, peers, once, once-direct, rhs, sweep, checksum, accuracy, config, exact-sine"
             );
             std::process::exit(2);
         }
@@ -220,20 +263,46 @@ fn read_reference(path: &str) -> Vec<f64> {
 /// anacomp's rows of the peer table, tab-separated:
 /// `peer, configuration, best wall s of n runs, rhs evals, max|z − z_ref|`
 /// (the best, as the Python peers' best of 3: on a shared machine the
-/// minimum is the least disturbed run).
+/// minimum is the least disturbed run), and for the patch's rows two more:
+/// the sine generator's largest difference from the rtol-1e-12 run and its
+/// amplitude at the end, both as fractions of its amplitude (a run counts
+/// for the peers' ratio only if it keeps the sine as well as `z`).
 fn peers(ref_path: &str, n: usize) {
     let z_ref = read_reference(ref_path);
+    let sine = Sine::reference();
     // the bundled DOP853 at several tolerances, then the same patch under
     // Dormand–Prince 5(4), its method before: at loose tolerances its cheaper
     // steps win (DOP853 sits at the patch's max_step there, 12 evaluations a
     // step)
     let dop853 = [1e-3, 1e-4, 1e-5, 1e-6, 1e-8].map(copying_at);
     let dp5 = [1e-3, 1e-4, 1e-5].map(|rtol| as_dp5(copying_at(rtol)));
-    for w in dop853.iter().chain(&dp5) {
+    // the loosest settings found to keep z within the criterion (2e-5 in),
+    // as a user sets them in the patch's `run` (docs/speed.md, "Eighth
+    // round"): DOP853 at rtol 1e-2 and 3e-3 with atol 1e-4 V and steps of
+    // 20–30 ms (computer time), 5(4) with atol 1e-5 V at 4.8 ms. All three
+    // keep z but lose the sine (DOP853 damps it to nothing in steps that
+    // long, 5(4) bends it: the SIN columns say how much); the fourth is
+    // the longest step found that keeps both: DOP853 at 7 ms keeps SIN
+    // within 1.0 % of its amplitude (7.5 ms 1.8 %, 8 ms 3.0 %, 11 ms 35 %:
+    // `speed_report accuracy 1e-3 1e-6 dop853 0.007`)
+    let loose = [
+        scaled_at(1e-2, 1e-4, true, Some(0.03)),
+        scaled_at(3e-3, 1e-4, true, Some(0.02)),
+        scaled_at(1e-3, 1e-5, false, Some(0.0048)),
+        scaled_at(1e-3, 1e-6, true, Some(0.007)),
+        // the sine generator integrated exactly (`run.exact_linear`): the
+        // step is no longer the sine's; 22 ms keeps the slide's mode
+        // (ZD, Z, THD, TH, P1, P2) within 5(4)'s stability (`anacomp run`
+        // warns above 22.5 ms)
+        exact_if(scaled_at(3e-3, 1e-5, false, Some(0.022)), true),
+        exact_if(scaled_at(1e-2, 1e-5, false, Some(0.022)), true),
+    ];
+    for w in dop853.iter().chain(&dp5).chain(&loose) {
         let rec = w.run();
         let t = times(n, || w.run())[0];
+        let (sin_err, sin_end) = sine.error(w);
         println!(
-            "anacomp\t{}, {} steps\t{t:.6e}\t{}\t{:.3e}",
+            "anacomp\t{}, {} steps\t{t:.6e}\t{}\t{:.3e}\t{sin_err:.4}\t{sin_end:.4}",
             w.name,
             rec.stats.steps,
             rec.stats.rhs_evals,
@@ -249,6 +318,74 @@ fn peers(ref_path: &str, n: usize) {
             d.stats.rhs_evals,
             direct_z_error(&d, &z_ref)
         );
+    }
+}
+
+/// The workload with the sine generator's output SIN recorded too: the
+/// cutting force's sine, which `z` hardly shows (10 % of an 8 lb force).
+/// Recording changes no number of the run. Compiled unchecked: `w`'s
+/// patch compiled already (checked, or for `exact-sine` deliberately not).
+fn with_sine(w: &Workload) -> Workload {
+    let mut patch = w.patch.clone();
+    patch.record.push(anacomp::patch::Trace {
+        label: "sin".into(),
+        signal: "SIN".into(),
+        unit: String::new(),
+        factor: 1.0,
+    });
+    unchecked(&w.name, patch)
+}
+
+/// A workload compiled without validation.
+fn unchecked(name: &str, patch: anacomp::patch::Patch) -> Workload {
+    let prog = anacomp::compile::compile_unchecked(&patch).expect("compiles");
+    let plan = anacomp::exec::RunPlan::from_patch(&patch, &prog).expect("plan");
+    Workload {
+        name: name.into(),
+        what: String::new(),
+        patch,
+        prog,
+        plan,
+    }
+}
+
+/// The sine generator's output in the scaled patch at rtol 1e-12 (atol
+/// 1e-15 V, its own largest step), against which a run's sine is judged.
+struct Sine {
+    fine: Vec<f64>,
+    amplitude: f64,
+}
+
+impl Sine {
+    fn reference() -> Sine {
+        Sine::of(&with_sine(&scaled_at(1e-12, 1e-15, false, None)).run())
+    }
+
+    fn of(fine: &anacomp::exec::Record) -> Sine {
+        let fine = fine.trace("sin").expect("sin").values.clone();
+        let amplitude = fine.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+        Sine { fine, amplitude }
+    }
+
+    /// The largest difference of the run's sine from the reference's, and
+    /// its amplitude over the last 40 samples (longer than its period), both
+    /// as fractions of the reference's amplitude.
+    fn error(&self, w: &Workload) -> (f64, f64) {
+        self.error_of(&with_sine(w).run())
+    }
+
+    fn error_of(&self, rec: &anacomp::exec::Record) -> (f64, f64) {
+        let sin = &rec.trace("sin").expect("sin").values;
+        let err = sin
+            .iter()
+            .zip(&self.fine)
+            .fold(0.0, |m: f64, (a, b)| m.max((a - b).abs()));
+        let end = sin
+            .iter()
+            .rev()
+            .take(40)
+            .fold(0.0, |m: f64, v| m.max(v.abs()));
+        (err / self.amplitude, end / self.amplitude)
     }
 }
 
@@ -326,6 +463,48 @@ fn checksum() {
     }
 }
 
+/// The bundled scaled copying patch with its method set to Dormand–Prince
+/// 8(5,3) (`eighth`) or 5(4) at `rtol`, `atol`, and `max_step` (none: the
+/// patch's own), as a user sets it in the patch's `run`.
+fn scaled_at(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>) -> Workload {
+    let mut w = copying();
+    if let Method::DormandPrince { max_step: m, .. } | Method::Dop853 { max_step: m, .. } =
+        w.patch.run.method
+    {
+        let max_step = max_step.or(m);
+        w.patch.run.method = if eighth {
+            Method::Dop853 {
+                rtol,
+                atol,
+                max_step,
+            }
+        } else {
+            Method::DormandPrince {
+                rtol,
+                atol,
+                max_step,
+            }
+        };
+    }
+    let name = format!(
+        "copying (scaled) {} rtol {rtol:e} atol {atol:e} max_step {}",
+        if eighth { "DOP853" } else { "DP5" },
+        max_step.map_or("as bundled".to_string(), |m| format!("{m:e}"))
+    );
+    Workload::from_patch(&name, COPYING_SCALED, w.patch)
+}
+
+/// The workload with `run.exact_linear` set (`exact`): its sine generator
+/// integrated exactly (5(4) only).
+fn exact_if(w: Workload, exact: bool) -> Workload {
+    if !exact {
+        return w;
+    }
+    let mut patch = w.patch;
+    patch.run.exact_linear = true;
+    Workload::from_patch(&format!("{}, exact_linear", w.name), COPYING_SCALED, patch)
+}
+
 /// The bundled scaled copying patch at `rtol`, `atol` under Dormand–Prince
 /// 5(4) (or 8(5,3)), its own largest step or `max_step`: steps, rejections,
 /// evaluations, the largest `|z − z_ref|` against the same patch at rtol
@@ -333,33 +512,17 @@ fn checksum() {
 /// at rtol 1e-12 (the peers' criterion), and the amplifiers' peaks against
 /// the rtol-1e-12 run's: the largest difference, relative to the reference.
 fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
-    let at = |rtol: f64, atol: f64, eighth: bool, step: Option<f64>| {
-        let mut w = copying();
-        if let Method::DormandPrince { max_step, .. } | Method::Dop853 { max_step, .. } =
-            w.patch.run.method
-        {
-            let max_step = step.or(max_step);
-            w.patch.run.method = if eighth {
-                Method::Dop853 {
-                    rtol,
-                    atol,
-                    max_step,
-                }
-            } else {
-                Method::DormandPrince {
-                    rtol,
-                    atol,
-                    max_step,
-                }
-            };
-        }
-        Workload::from_patch("copying", COPYING_SCALED, w.patch)
-    };
-    let fine = at(1e-12, 1e-15, false, None).run();
+    let fine = with_sine(&scaled_at(1e-12, 1e-15, false, None)).run();
+    let sine = Sine::of(&fine);
     let z_fine: Vec<f64> = fine.trace("z").expect("z").problem_values().collect();
     let z_direct = direct_run(1e-12).z;
     let eighth = method == Some("dop853");
-    let rec = at(rtol, atol, eighth, max_step).run();
+    let rec = with_sine(&exact_if(
+        scaled_at(rtol, atol, eighth, max_step),
+        method == Some("dp5x"),
+    ))
+    .run();
+    let (sin_err, sin_end) = sine.error_of(&rec);
     let s = rec.stats;
     let reference = 10.0; // the EAI-680's ±10 V
     let (worst, name) = rec
@@ -374,7 +537,8 @@ fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
     println!(
         "{} rtol {rtol:e} atol {atol:e} max_step {}: {} steps, {} rejected, {} evaluations; \
          max|z - z(rtol 1e-12)| {:.2e} in ({} steps), max|z - z_direct| {:.2e} in; \
-         peaks: largest difference {:.2e} of the reference ({})",
+         peaks: largest difference {:.2e} of the reference ({}); \
+         the sine SIN: largest difference {:.1} % of its amplitude, amplitude at the end {:.1} %",
         if eighth { "DOP853" } else { "DP5" },
         max_step.map_or("as bundled".to_string(), |m| format!("{m:e}")),
         s.steps,
@@ -385,5 +549,91 @@ fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
         z_error(&rec, &z_direct),
         worst,
         name.map_or("none", String::as_str),
+        100.0 * sin_err,
+        100.0 * sin_end,
+    );
+}
+
+/// The scaled copying patch at these settings with its sine generator
+/// (S, NS, SIN_p0, SIN, CS, NCS: `SIN = 8 sin 200t` V, computer time)
+/// replaced by a sine function generator of a ramp, `SIN = 0.8 · 10
+/// sin(π T/10)`, `T = (2000/π) t` V: a ramp is integrated exactly by every
+/// Runge–Kutta method, so the rest of the patch sees the exact sine at
+/// every stage, as integrating the linear block exactly would give it. An
+/// experiment, not a patch for a real machine (the ramp leaves the
+/// machine's range within 16 ms; the ideal machine does not clip it).
+/// Prints what `accuracy` does (z against the direct model, SIN against
+/// the rtol-1e-12 run of the bundled patch) and the best wall time of `n`.
+fn exact_sine(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>, n: usize) {
+    use anacomp::patch::{Element, FixedFunction, Input};
+    let sine = Sine::reference();
+    let z_ref = direct_run(1e-12).z;
+    let mut patch = scaled_at(rtol, atol, eighth, max_step).patch;
+    let loop_ids = ["S", "NS", "SIN_p0", "SIN", "CS", "CS_ic", "NCS"];
+    patch
+        .elements
+        .0
+        .retain(|(id, _)| !loop_ids.contains(&id.as_str()));
+    let input = |from: &str| Input {
+        from: from.into(),
+        gain: 10.0,
+        note: None,
+    };
+    // T' = 10 · 10 · 0.6366… · 10 V/s: ten inputs of gain 10 from −(2/π)·(−REF)
+    let rate = 2.0 / std::f64::consts::PI;
+    patch.elements.0.extend([
+        (
+            "T_p".to_string(),
+            Element::Pot {
+                input: "-REF".into(),
+                setting: rate,
+                note: None,
+            },
+        ),
+        (
+            "T_RAMP".to_string(),
+            Element::Integrator {
+                inputs: (0..10).map(|_| input("T_p")).collect(),
+                ic: None,
+                note: None,
+            },
+        ),
+        (
+            "FSIN".to_string(),
+            Element::Function {
+                function: FixedFunction::Sin,
+                input: "T_RAMP".into(),
+                note: None,
+            },
+        ),
+        (
+            "SIN".to_string(),
+            Element::Pot {
+                input: "FSIN".into(),
+                setting: 0.8,
+                note: None,
+            },
+        ),
+    ]);
+    // compiled unchecked: the ramp's pot is set to 2/π exactly, not to a
+    // pot's 4 decimals (which would turn the phase by 0.3 rad in 50 s)
+    let w = unchecked("copying (scaled), the sine exact", patch);
+    let rec = with_sine(&w).run();
+    let (sin_err, sin_end) = sine.error_of(&rec);
+    let t = times(n, || w.run())[0];
+    let s = rec.stats;
+    println!(
+        "the sine exact, {} rtol {rtol:e} atol {atol:e} max_step {}: {} steps, {} rejected, \
+         {} evaluations, best {:.2} ms of {n}; max|z - z_direct| {:.2e} in; \
+         the sine SIN: largest difference {:.2} % of its amplitude, amplitude at the end {:.1} %",
+        if eighth { "DOP853" } else { "DP5" },
+        max_step.map_or("as bundled".to_string(), |m| format!("{m:e}")),
+        s.steps,
+        s.rejected,
+        s.rhs_evals,
+        t * 1e3,
+        z_error(&rec, &z_ref),
+        100.0 * sin_err,
+        100.0 * sin_end,
     );
 }
