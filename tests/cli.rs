@@ -642,6 +642,35 @@ fn set_edits_run_settings_and_problems_show_their_line() {
     assert!(col < line.len(), "{e}");
 }
 
+/// `set` turns the exact oscillators on (`run.exact_linear`, a flag that
+/// may be left out) and refuses a value that is not `true` or `false`.
+#[test]
+fn set_edits_the_exact_oscillators_flag() {
+    let d = tmp();
+    let p = d.path().join("sine.ron");
+    let original = std::fs::read_to_string("patches/sine_generator.ron").unwrap();
+    std::fs::write(&p, &original).unwrap();
+    let ps = p.to_str().unwrap();
+    let o = anacomp(&["set", ps, "run.exact_linear=true"]);
+    assert_eq!(o.status.code(), Some(0), "{:?}", text(&o));
+    let edited = std::fs::read_to_string(&p).unwrap();
+    let want = original.replacen(
+        "record_interval: 0.1)",
+        "record_interval: 0.1, exact_linear: true)",
+        1,
+    );
+    assert_eq!(edited, want);
+    let o = anacomp(&["set", ps, "run.exact_linear=1.0"]);
+    let (_, e) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("true, false"), "{e}");
+    assert_eq!(
+        std::fs::read_to_string(&p).unwrap(),
+        want,
+        "a refused edit writes nothing"
+    );
+}
+
 #[test]
 fn examples_reads_what_is_there_within_the_file_limit() {
     let d = tmp();

@@ -138,6 +138,7 @@ pub(super) fn settings(section: &str) -> Option<Fields> {
             ("record_interval", Number, false),
             ("max_steps", Number, true),
             ("repetitive", Section, true),
+            ("exact_linear", Choice("true, false"), true),
         ],
         "imperfections" => &IMPERFECTIONS,
         "method" => &[
