@@ -362,10 +362,11 @@ def main():
                 bench("scipy", f"solve_ivp {method} rtol {rtol:g}",
                       lambda: scipy_run(method, rtol, t_ref), t_ref, z_ref, 3)
         # and without a step limit, the peers' best chance at loose tolerances
-        # (3e-3 as well: anacomp's loose rows are tuned between 1e-2 and
-        # 1e-3, so the peers get the same step between them)
+        # (3e-3 and 2e-3 as well: anacomp's loose rows are tuned between
+        # 1e-2 and 1e-3, so the peers get steps between them too; LSODA
+        # meets 2e-5 in at 2e-3 and misses it just at 2.2e-3 and 3e-3)
         for method in ["RK45", "DOP853", "LSODA"]:
-            for rtol in [1e-2, 3e-3, 1e-3]:
+            for rtol in [1e-2, 3e-3, 2e-3, 1e-3]:
                 bench("scipy", f"solve_ivp {method} rtol {rtol:g}, no max_step",
                       lambda: scipy_run(method, rtol, t_ref, math.inf), t_ref, z_ref, 3)
     elif which == "check":
