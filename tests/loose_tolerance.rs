@@ -8,29 +8,11 @@
 mod common;
 use common::*;
 
-/// `X = e^{g t} sin t` V (`x'' − 2g x' + (1 + g²) x = 0`, `x(0) = 0`,
-/// `x'(0) = 1`) on a 1 V machine (unscaled: the peaks are relative to its reference all the same) under `method`, one sample at each
-/// end: a sine growing by `e^{gπ}` from one crest of `|X|` to the next.
+/// `X = e^{g t} sin t` V on a 1 V machine (`common::damped_sine` with
+/// `a = −g`) under `method`, one sample at each end: a sine growing by
+/// `e^{gπ}` from one crest of `|X|` to the next.
 fn growing_sine(g: f64, method: &str, duration: f64) -> anacomp::patch::Patch {
-    anacomp::patch::io::parse(
-        &format!(
-            r#"(
-    title: "growing sine",
-    machine: (reference: 1.0, kind: Unscaled),
-    elements: {{
-        "V": Integrator(inputs: [(from: "V", gain: {g1}), (from: "X", gain: {g2})], ic: "-REF"),
-        "NX": Integrator(inputs: [(from: "V")]),
-        "X": Inverter(input: "NX"),
-    }},
-    record: [(label: "x", signal: "X")],
-    run: (method: {method}, duration: {duration}, record_interval: {duration}),
-)"#,
-            g1 = -2.0 * g,
-            g2 = 1.0 + g * g,
-        ),
-        None,
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
+    damped_sine(-g, method, duration, duration)
 }
 
 /// The largest `|e^{g t} sin t|` over `[0, d]`: at the last crest

@@ -6,32 +6,6 @@ mod common;
 use common::*;
 use std::f64::consts::PI;
 
-/// `X = e^{−a t} sin t` (`x'' + 2a x' + (1 + a²) x = 0`, `x(0) = 0`,
-/// `x'(0) = 1`) on a unit machine, its negative `NX` an integrator's output,
-/// under `method`, recorded every `interval` s: with the patch's largest
-/// step the record interval, long steps step over the crests.
-fn damped_sine(a: f64, method: &str, interval: f64, duration: f64) -> anacomp::patch::Patch {
-    anacomp::patch::io::parse(
-        &format!(
-            r#"(
-    title: "damped sine",
-    machine: (reference: 1.0, kind: Unscaled),
-    elements: {{
-        "V": Integrator(inputs: [(from: "V", gain: {g1}), (from: "X", gain: {g2})], ic: "-REF"),
-        "NX": Integrator(inputs: [(from: "V")]),
-        "X": Inverter(input: "NX"),
-    }},
-    record: [(label: "x", signal: "X")],
-    run: (method: {method}, duration: {duration}, record_interval: {interval}),
-)"#,
-            g1 = 2.0 * a,
-            g2 = 1.0 + a * a,
-        ),
-        None,
-    )
-    .unwrap_or_else(|e| panic!("{e}"))
-}
-
 #[test]
 fn the_crest_of_a_damped_sine_between_two_long_steps_is_its_analytic_peak() {
     // the peak of e^{−at} sin t is its first crest, at tan t = 1/a

@@ -103,3 +103,29 @@ pub const DRY_FRICTION: &str = r#""C": Comparator(inputs: [(from: "V")], hi: "+R
                "NV": Inverter(input: "V"),
                "X0": Pot(input: "-REF", setting: 1.0),"#;
 pub const DRY_FRICTION_RUN: &str = "method: DormandPrince(rtol: 1e-9, atol: 1e-9, max_step: 0.01), duration: 15.0, record_interval: 0.01";
+
+/// `X = e^{−a t} sin t` V (`x'' + 2a x' + (1 + a²) x = 0`, `x(0) = 0`,
+/// `x'(0) = 1`; `a < 0` grows) on a 1 V machine, its negative `NX` an
+/// integrator's output, under `method` (RON), recorded every `interval` s
+/// for `duration` s.
+pub fn damped_sine(a: f64, method: &str, interval: f64, duration: f64) -> Patch {
+    anacomp::patch::io::parse(
+        &format!(
+            r#"(
+    title: "damped sine",
+    machine: (reference: 1.0, kind: Unscaled),
+    elements: {{
+        "V": Integrator(inputs: [(from: "V", gain: {g1}), (from: "X", gain: {g2})], ic: "-REF"),
+        "NX": Integrator(inputs: [(from: "V")]),
+        "X": Inverter(input: "NX"),
+    }},
+    record: [(label: "x", signal: "X")],
+    run: (method: {method}, duration: {duration}, record_interval: {interval}),
+)"#,
+            g1 = 2.0 * a,
+            g2 = 1.0 + a * a,
+        ),
+        None,
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
