@@ -21,8 +21,9 @@
 //!   at its own settings on the ideal machine and on the named machine
 //!   (`imperfections: Eai680`, seed 0: smooth noise, drift, offsets, errors),
 //!   side by side; throughput in right-hand-side evaluations, so the two
-//!   compare per evaluation (110 652 steps / 10 164 rejected against
-//!   110 207 / 11 408). Left out without the scaled patch (the machine
+//!   compare per evaluation (16 254 steps / 54 rejected / 239 437
+//!   evaluations against 25 292 / 2 / 378 196; per step, divide the times
+//!   by the steps). Left out without the scaled patch (the machine
 //!   refuses imperfections on an unscaled one);
 //! - `copying_rhs/patch`, `copying_rhs/direct`: one right-hand side at each
 //!   of the 5001 states of the run's 1 ms samples (the patch's `Program::eval`
