@@ -14,6 +14,10 @@
 //! - `copying/patch_dp5`: the same patch at its own tolerances under
 //!   Dormand–Prince 5(4), the bundled method before the third speed round
 //!   (110 652 steps, 730 335 evaluations for the scaled patch).
+//! - `copying/patch_exact_linear`: the scaled patch under 5(4) at rtol 1e-2,
+//!   atol 1e-5 V, `max_step` 22 ms with `run.exact_linear` (its sine
+//!   generator integrated exactly): the fastest configuration that keeps
+//!   both `z` and the sine (4 015 steps, 40 298 evaluations);
 //! - `copying/direct_rtol_1e-8`, `copying/direct_rtol_1e-10`: the same
 //!   physics in `src/copying/direct.rs` (hand-written right-hand side, its
 //!   own Dormand–Prince with a different error norm): 19 913 and 49 454 steps;
@@ -58,6 +62,11 @@ fn runs(c: &mut Criterion) {
     let w5 = copying_dp5();
     g.throughput(Throughput::Elements(w5.run().stats.rhs_evals));
     g.bench_function("patch_dp5", |b| b.iter(|| w5.run()));
+    // the peers' fastest configuration that keeps the sine (docs/speed.md,
+    // "Eighth round"): 5(4), the sine generator integrated exactly
+    let wx = exact_if(scaled_at(1e-2, 1e-5, false, Some(0.022)), true);
+    g.throughput(Throughput::Elements(wx.run().stats.rhs_evals));
+    g.bench_function("patch_exact_linear", |b| b.iter(|| wx.run()));
     for (name, rtol) in [("direct_rtol_1e-8", 1e-8), ("direct_rtol_1e-10", 1e-10)] {
         g.throughput(Throughput::Elements(direct_run(rtol).stats.rhs_evals));
         g.bench_function(name, |b| b.iter(|| direct_run(rtol)));

@@ -21,7 +21,6 @@
 #[path = "../benches/common/mod.rs"]
 mod common;
 
-use anacomp::patch::Method;
 use common::*;
 use rayon::prelude::*;
 use std::io::Write;
@@ -461,48 +460,6 @@ fn checksum() {
             }
         }
     }
-}
-
-/// The bundled scaled copying patch with its method set to Dormand–Prince
-/// 8(5,3) (`eighth`) or 5(4) at `rtol`, `atol`, and `max_step` (none: the
-/// patch's own), as a user sets it in the patch's `run`.
-fn scaled_at(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>) -> Workload {
-    let mut w = copying();
-    if let Method::DormandPrince { max_step: m, .. } | Method::Dop853 { max_step: m, .. } =
-        w.patch.run.method
-    {
-        let max_step = max_step.or(m);
-        w.patch.run.method = if eighth {
-            Method::Dop853 {
-                rtol,
-                atol,
-                max_step,
-            }
-        } else {
-            Method::DormandPrince {
-                rtol,
-                atol,
-                max_step,
-            }
-        };
-    }
-    let name = format!(
-        "copying (scaled) {} rtol {rtol:e} atol {atol:e} max_step {}",
-        if eighth { "DOP853" } else { "DP5" },
-        max_step.map_or("as bundled".to_string(), |m| format!("{m:e}"))
-    );
-    Workload::from_patch(&name, COPYING_SCALED, w.patch)
-}
-
-/// The workload with `run.exact_linear` set (`exact`): its sine generator
-/// integrated exactly (5(4) only).
-fn exact_if(w: Workload, exact: bool) -> Workload {
-    if !exact {
-        return w;
-    }
-    let mut patch = w.patch;
-    patch.run.exact_linear = true;
-    Workload::from_patch(&format!("{}, exact_linear", w.name), COPYING_SCALED, patch)
 }
 
 /// The bundled scaled copying patch at `rtol`, `atol` under Dormand–Prince
