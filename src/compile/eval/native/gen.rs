@@ -768,6 +768,35 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             .icmp_imm(IntCC::UnsignedLessThanOrEqual, tag, 1)
     }
 
+    /// `hi` if `tag` is the high side, `lo` if the low one, and for any
+    /// other mode `cold`'s value, computed in a cold block out of line; the
+    /// builder continues in the join block. A caller whose `cold` reads
+    /// slots must `forget` after it (what the cold block held does not
+    /// dominate the join).
+    fn hi_lo_else(
+        &mut self,
+        tag: Value,
+        hi: Value,
+        lo: Value,
+        cold: impl FnOnce(&mut Self) -> Value,
+    ) -> Value {
+        let is_hi = self.is(tag, self.tags.hi);
+        let side = self.b.ins().select(is_hi, hi, lo);
+        let either = self.lo_or_hi(tag);
+        let cold_block = self.b.create_block();
+        let join = self.b.create_block();
+        self.b.append_block_param(join, types::F64);
+        self.b
+            .ins()
+            .brif(either, join, &[side.into()], cold_block, &[]);
+        self.b.switch_to_block(cold_block);
+        self.b.set_cold_block(cold_block);
+        let v = cold(self);
+        self.b.ins().jump(join, &[v.into()]);
+        self.b.switch_to_block(join);
+        self.b.block_params(join)[0]
+    }
+
     /// Whether `tag` is `t`.
     fn is(&mut self, tag: Value, t: i64) -> Value {
         self.b.ins().icmp_imm(IntCC::Equal, tag, t)
@@ -984,24 +1013,15 @@ impl<'a, 'b, 't> PassGen<'a, 'b, 't> {
             } => {
                 let tag = load_tag(&mut self.b, self.modes, switch);
                 let (h, l) = (self.get(hi), self.get(lo));
-                let is_hi = self.is(tag, self.tags.hi);
-                let side = self.b.ins().select(is_hi, h, l);
                 // any other mode: the weighted sides, out of line
-                let either = self.lo_or_hi(tag);
-                let cold = self.b.create_block();
-                let join = self.b.create_block();
-                self.b.append_block_param(join, types::F64);
-                self.b.ins().brif(either, join, &[side.into()], cold, &[]);
-                self.b.switch_to_block(cold);
-                self.b.set_cold_block(cold);
-                let ah = self.b.ins().fmul(self.alpha, h);
-                let one = self.f(1.0);
-                let beta = self.b.ins().fsub(one, self.alpha);
-                let bl = self.b.ins().fmul(beta, l);
-                let mix = self.b.ins().fadd(ah, bl);
-                self.b.ins().jump(join, &[mix.into()]);
-                self.b.switch_to_block(join);
-                (out, self.b.block_params(join)[0])
+                let v = self.hi_lo_else(tag, h, l, |s| {
+                    let ah = s.b.ins().fmul(s.alpha, h);
+                    let one = s.f(1.0);
+                    let beta = s.b.ins().fsub(one, s.alpha);
+                    let bl = s.b.ins().fmul(beta, l);
+                    s.b.ins().fadd(ah, bl)
+                });
+                (out, v)
             }
             Ins::SignedRoot {
                 out,
@@ -1303,24 +1323,16 @@ impl PassGen<'_, '_, '_> {
                 let hy = self.b.ins().f64const(tape.hysteresis);
                 let hi = self.b.ins().fadd(gx, hy);
                 let lo = self.b.ins().fsub(hy, gx);
-                let is_hi = self.is(tag, self.tags.hi);
-                let side = self.b.ins().select(is_hi, hi, lo);
                 // any other mode: the slide's attraction, out of line
-                let either = self.lo_or_hi(tag);
-                let cold = self.b.create_block();
-                let join = self.b.create_block();
-                self.b.append_block_param(join, types::F64);
-                self.b.ins().brif(either, join, &[side.into()], cold, &[]);
-                self.b.switch_to_block(cold);
-                self.b.set_cold_block(cold);
-                let (s0, s1) = self.sdot();
-                let ns0 = self.b.ins().fneg(s0);
-                let call = self.b.ins().call(self.h.min, &[ns0, s1]);
-                let m = self.b.inst_results(call)[0];
-                self.b.ins().jump(join, &[m.into()]);
-                self.b.switch_to_block(join);
+                let v = self.hi_lo_else(tag, hi, lo, |s| {
+                    let (s0, s1) = s.sdot();
+                    let ns0 = s.b.ins().fneg(s0);
+                    let call = s.b.ins().call(s.h.min, &[ns0, s1]);
+                    s.b.inst_results(call)[0]
+                });
+                // as this guard always did: the held values let go after it
                 self.forget();
-                self.b.block_params(join)[0]
+                v
             }
             Guard::Sign { input } => {
                 let tag = load_tag(&mut self.b, self.modes, sw);
