@@ -466,34 +466,16 @@ fn a_buffer_shorter_than_the_tapes_is_left_to_the_tape() {
     let ws = prog.workspace();
     let (modes, noise, mut clipped) = (ws.modes, ws.noise, ws.clipped);
     let mut fault = None;
+    let mut pass = |x: &[f64], dx: &mut [f64]| {
+        let bufs = (&modes[..], &noise[..], &mut clipped[..]);
+        prog.tape
+            .native
+            .pass(x, true, bufs, 0.0, &mut fault, &mut sig, dx)
+    };
     // three states, two derivatives: the tape's `zip` semantics, not the code's
-    assert!(!prog.tape.native.pass(
-        &[0.1, 0.2, 0.3],
-        true,
-        (&modes, &noise, &mut clipped),
-        0.0,
-        &mut fault,
-        &mut sig,
-        &mut dx
-    ));
-    assert!(!prog.tape.native.pass(
-        &[0.1, 0.2],
-        true,
-        (&modes, &noise, &mut clipped),
-        0.0,
-        &mut fault,
-        &mut sig,
-        &mut [0.0; 3]
-    ));
-    assert!(prog.tape.native.pass(
-        &[0.1, 0.2, 0.3],
-        true,
-        (&modes, &noise, &mut clipped),
-        0.0,
-        &mut fault,
-        &mut sig,
-        &mut [0.0; 3]
-    ));
+    assert!(!pass(&[0.1, 0.2, 0.3], &mut dx));
+    assert!(!pass(&[0.1, 0.2], &mut [0.0; 3]));
+    assert!(pass(&[0.1, 0.2, 0.3], &mut [0.0; 3]));
     // guards one short of the switches
     let mut ws = prog.workspace();
     ws.guards.pop();
