@@ -54,8 +54,11 @@ const SKIP_TOL: f64 = 1e-7;
 /// is one pass over a few contiguous vectors, [`Overloads::track`]).
 #[derive(Debug)]
 pub struct Overloads {
-    /// The amplifiers' output slots.
+    /// The amplifiers' output slots, the largest of them, and the width
+    /// the passes over them take ([`Lanes::detect`]).
     slots: Vec<u32>,
+    top: usize,
+    lanes: Lanes,
     /// A crest no higher than this above an output's peak, relative to
     /// the reference, is not looked for: the larger of [`SKIP_TOL`] and
     /// the run's `rtol`.
@@ -162,14 +165,66 @@ fn vertex(a: f64, ga: f64, b: f64, gb: f64, c: f64, gc: f64) -> Option<(f64, f64
     Some((x, q))
 }
 
+/// The widest packed operations the processor offers the passes over the
+/// outputs, found once per run (`is_x86_feature_detected!`): AVX's four
+/// lanes, else SSE2's two (part of x86-64), else one at a time. Every
+/// width computes each output with the same operations in the same order,
+/// so the peaks, changes and crests are the same to the bit on any of
+/// them (`the_wide_passes_are_the_one_output_pass`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+enum Lanes {
+    One,
+    Two,
+    Four,
+}
+
+impl Lanes {
+    /// The widest this processor has.
+    fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx") {
+                Lanes::Four
+            } else {
+                Lanes::Two
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        Lanes::One
+    }
+}
+
 /// What a pass over the amplifiers' outputs reads: the signals, the
-/// outputs' slots, the reference's limit and the point's time on the
-/// run's clock.
+/// outputs' slots, the reference's limit, the point's time on the run's
+/// clock, and the width to take them at (four lanes only where every
+/// slot was checked to lie within the signals, [`pass`]).
 struct Pass<'a> {
     sig: &'a [f64],
     slots: &'a [u32],
     limit: f64,
     t: f64,
+    lanes: Lanes,
+}
+
+/// The pass over `slots` (the largest of them `top`) at `t` of the
+/// repetition, in `lanes` where the signals cover `top` (else two lanes,
+/// whose reads are checked: a short workspace panics as the one-at-a-time
+/// pass would).
+fn pass<'a>(rhs: &'a Rhs, slots: &'a [u32], top: usize, lanes: Lanes, t: f64) -> Pass<'a> {
+    let sig = &rhs.ws.sig[..];
+    let lanes = if lanes == Lanes::Four && top >= sig.len() {
+        Lanes::Two
+    } else {
+        lanes
+    };
+    Pass {
+        sig,
+        slots,
+        limit: rhs.prog.reference() * (1.0 + 1e-12),
+        t: rhs.offset + t,
+        lanes,
+    }
 }
 
 impl Pass<'_> {
@@ -189,6 +244,63 @@ impl Pass<'_> {
             std::arch::x86_64::_mm_set_pd(self.read(i + 1), self.read(i))
         }
     }
+
+    /// Outputs `i` to `i + 3`, packed (`i` in the lowest lane), unchecked.
+    ///
+    /// # Safety
+    /// The processor must have AVX, `i + 3` must be below the slots'
+    /// length, and every slot below the signals' ([`pass`] checked it for
+    /// [`Lanes::Four`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[inline]
+    unsafe fn read4(&self, i: usize) -> std::arch::x86_64::__m256d {
+        let at = |l: usize| {
+            *self
+                .sig
+                .get_unchecked(*self.slots.get_unchecked(i + l) as usize)
+        };
+        std::arch::x86_64::_mm256_set_pd(at(3), at(2), at(1), at(0))
+    }
+
+    /// Whether an output is beyond the reference (the test of
+    /// [`overloaded`] on an ideal machine), four lanes at a time where
+    /// the pass has them: the screen of the overload lamps.
+    fn any_beyond(&self) -> bool {
+        let n = self.slots.len();
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
+        let mut i = 0;
+        #[cfg(target_arch = "x86_64")]
+        if self.lanes == Lanes::Four {
+            // SAFETY: the processor has AVX and the signals cover every
+            // slot (`Lanes::Four`, [`pass`])
+            let (beyond, done) = unsafe { self.any_beyond_avx() };
+            if beyond {
+                return true;
+            }
+            i = done;
+        }
+        (i..n).any(|i| self.read(i).abs() > self.limit)
+    }
+
+    /// [`Pass::any_beyond`] on the outputs four at a time: whether one
+    /// is, and how many were looked at.
+    ///
+    /// # Safety
+    /// As [`Pass::read4`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn any_beyond_avx(&self) -> (bool, usize) {
+        use std::arch::x86_64::*;
+        let quads = self.slots.len() / 4 * 4;
+        let (sign, limit) = (_mm256_set1_pd(-0.0), _mm256_set1_pd(self.limit));
+        let mut over = _mm256_setzero_pd();
+        for i in (0..quads).step_by(4) {
+            let v = _mm256_andnot_pd(sign, self.read4(i));
+            over = _mm256_or_pd(over, _mm256_cmp_pd::<_CMP_GT_OQ>(v, limit));
+        }
+        (_mm256_movemask_pd(over) != 0, quads)
+    }
 }
 
 /// Whether an output `s` (`b` and `a` the two points before it) within
@@ -205,13 +317,393 @@ fn may_crest(s: f64, b: f64, a: f64, hi: f64, c: f64, top: f64, q: [f64; 3], h: 
     hi + 2.0 * c >= top && !(reach.is_nan() || reach < top || curv == 0.0)
 }
 
-/// How many of `n` outputs the packed passes take two at a time (the
-/// rest one at a time): all but an odd last one on x86-64, none elsewhere.
-const fn paired(n: usize) -> usize {
-    if cfg!(target_arch = "x86_64") {
-        n / 2 * 2
-    } else {
-        0
+/// The pass of [`Overloads::track_steady`]: the outputs at the new point
+/// into `now`, each output's largest change, whether it could hold a crest
+/// above its peak (into `maybe`, with `above`, its peak before plus the
+/// skip tolerance; or, in the four-lane pass with every history full,
+/// straight into `flagged`, [`Parabola::crest`] taken lane-wise), its
+/// peak, and whether one is beyond the reference.
+struct Steady<'a> {
+    read: Pass<'a>,
+    skip: f64,
+    /// The parabola through the histories and the new point, its
+    /// divisions (`1/(tb − ta)`, `1/h`, `1/(tc − ta)`) and the step.
+    p: &'a Parabola,
+    q: [f64; 3],
+    h: f64,
+    now: &'a mut [f64],
+    /// The histories' three points before the new one, oldest first, and
+    /// whether every history holds three (`known == 3` throughout).
+    oldest: &'a [f64],
+    first: &'a [f64],
+    last: &'a [f64],
+    full: bool,
+    change: &'a mut [f64],
+    peak: &'a mut [f64],
+    peak_t: &'a mut [f64],
+    above: &'a mut [f64],
+    maybe: &'a mut Vec<usize>,
+    flagged: &'a mut Vec<(usize, f64, f64)>,
+    beyond: bool,
+}
+
+impl Steady<'_> {
+    /// Every output, at the pass's width.
+    fn run(&mut self) {
+        let n = self.now.len();
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
+        let mut i = 0;
+        #[cfg(target_arch = "x86_64")]
+        {
+            if self.read.lanes == Lanes::Four {
+                // SAFETY: the processor has AVX and the signals cover
+                // every slot (`Lanes::Four`, [`pass`])
+                i = unsafe { self.quads() };
+            }
+            if self.read.lanes != Lanes::One {
+                i = self.pairs(i);
+            }
+        }
+        for i in i..n {
+            self.one(i);
+        }
+    }
+
+    /// Output `i`, as written.
+    #[inline(always)]
+    fn one(&mut self, i: usize) {
+        let (s, b) = (self.read.read(i), self.last[i]);
+        self.now[i] = s;
+        let d = (s - b).abs();
+        let c = if d > self.change[i] {
+            d
+        } else {
+            self.change[i]
+        };
+        self.change[i] = c;
+        let (bv, v) = (b.abs(), s.abs());
+        let hi = if bv > v { bv } else { v };
+        let top = self.peak[i] + self.skip;
+        self.above[i] = top;
+        if may_crest(s, b, self.first[i], hi, c, top, self.q, self.h) {
+            self.maybe.push(i);
+        }
+        self.beyond |= v > self.read.limit;
+        see(&mut self.peak[i], &mut self.peak_t[i], s, self.read.t);
+    }
+
+    /// The outputs from `from` two at a time in packed SSE2 operations, as
+    /// many pairs as are left; returns where the pairs end.
+    #[cfg(target_arch = "x86_64")]
+    fn pairs(&mut self, from: usize) -> usize {
+        use std::arch::x86_64::*;
+        let end = from + (self.now.len() - from) / 2 * 2;
+        let (q, h, skip, t) = (self.q, self.h, self.skip, self.read.t);
+        for i in (from..end).step_by(2) {
+            // SAFETY: SSE2 is part of x86-64; every load and store is of
+            // lanes `i` and `i + 1 < n` of a slice of length `n`.
+            unsafe {
+                let k = |v: f64| _mm_set1_pd(v);
+                let abs = |x: __m128d| _mm_andnot_pd(k(-0.0), x);
+                let s = self.read.read2(i);
+                _mm_storeu_pd(self.now.as_mut_ptr().add(i), s);
+                let b = _mm_loadu_pd(self.last.as_ptr().add(i));
+                let d = abs(_mm_sub_pd(s, b));
+                // `if d > c { d } else { c }`, as `max_pd` is
+                let c = _mm_max_pd(d, _mm_loadu_pd(self.change.as_ptr().add(i)));
+                _mm_storeu_pd(self.change.as_mut_ptr().add(i), c);
+                let v = abs(s);
+                let hi = _mm_max_pd(abs(b), v);
+                let pk = _mm_loadu_pd(self.peak.as_ptr().add(i));
+                let top = _mm_add_pd(pk, k(skip));
+                let near = _mm_cmpge_pd(_mm_add_pd(hi, _mm_mul_pd(k(2.0), c)), top);
+                if _mm_movemask_pd(near) != 0 {
+                    _mm_storeu_pd(self.above.as_mut_ptr().add(i), top);
+                    // `may_crest`, lane-wise: the same `curv`, and a
+                    // `reach` that is `may_crest`'s but where an output
+                    // is NaN (then NaN, and let through: `crest` decides)
+                    let a = _mm_loadu_pd(self.first.as_ptr().add(i));
+                    let curv = _mm_mul_pd(
+                        _mm_sub_pd(
+                            _mm_mul_pd(_mm_sub_pd(s, b), k(q[1])),
+                            _mm_mul_pd(_mm_sub_pd(b, a), k(q[0])),
+                        ),
+                        k(q[2]),
+                    );
+                    let bend = _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(k(2.0), abs(curv)), k(h)), k(h));
+                    let reach = _mm_add_pd(hi, bend);
+                    let m = _mm_and_pd(
+                        near,
+                        _mm_and_pd(_mm_cmpnlt_pd(reach, top), _mm_cmpneq_pd(curv, k(0.0))),
+                    );
+                    let m = _mm_movemask_pd(m);
+                    self.maybe
+                        .extend((0..2).filter(|l| m >> l & 1 == 1).map(|l| i + l));
+                }
+                // the peaks, after the tests (which are against the peaks
+                // before): `if v > pk { v } else { pk }`
+                let higher = _mm_movemask_pd(_mm_cmpgt_pd(v, pk));
+                if higher != 0 {
+                    _mm_storeu_pd(self.peak.as_mut_ptr().add(i), _mm_max_pd(v, pk));
+                    for l in (0..2).filter(|l| higher >> l & 1 == 1) {
+                        self.peak_t[i + l] = t;
+                    }
+                }
+                self.beyond |= _mm_movemask_pd(_mm_cmpgt_pd(v, k(self.read.limit))) != 0;
+            }
+        }
+        end
+    }
+
+    /// The outputs four at a time in packed AVX operations, as many
+    /// quadruples as there are; returns where they end. The pass
+    /// [`Steady::pairs`] takes, four lanes wide, with one test for the
+    /// common case (no output within its change's bound of its peak, no
+    /// new peak) and the beyond test's masks gathered over the whole pass.
+    /// With every history full, the crests of a quadruple that passes the
+    /// bound are tested lane-wise as [`Parabola::crest`] tests them, and
+    /// flagged in amplifier order.
+    ///
+    /// # Safety
+    /// As [`Pass::read4`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn quads(&mut self) -> usize {
+        use std::arch::x86_64::*;
+        let quads = self.now.len() / 4 * 4;
+        let (q, h, skip, t) = (self.q, self.h, self.skip, self.read.t);
+        let k = |v: f64| _mm256_set1_pd(v);
+        let abs = |x: __m256d| _mm256_andnot_pd(k(-0.0), x);
+        let mut over = _mm256_setzero_pd();
+        for i in (0..quads).step_by(4) {
+            let s = self.read.read4(i);
+            _mm256_storeu_pd(self.now.as_mut_ptr().add(i), s);
+            let b = _mm256_loadu_pd(self.last.as_ptr().add(i));
+            let d = abs(_mm256_sub_pd(s, b));
+            // `if d > c { d } else { c }`, as `max_pd` is
+            let c = _mm256_max_pd(d, _mm256_loadu_pd(self.change.as_ptr().add(i)));
+            _mm256_storeu_pd(self.change.as_mut_ptr().add(i), c);
+            let v = abs(s);
+            let hi = _mm256_max_pd(abs(b), v);
+            let pk = _mm256_loadu_pd(self.peak.as_ptr().add(i));
+            let top = _mm256_add_pd(pk, k(skip));
+            let near =
+                _mm256_cmp_pd::<_CMP_GE_OQ>(_mm256_add_pd(hi, _mm256_mul_pd(k(2.0), c)), top);
+            let higher = _mm256_cmp_pd::<_CMP_GT_OQ>(v, pk);
+            over = _mm256_or_pd(over, _mm256_cmp_pd::<_CMP_GT_OQ>(v, k(self.read.limit)));
+            if _mm256_movemask_pd(_mm256_or_pd(near, higher)) == 0 {
+                continue;
+            }
+            if _mm256_movemask_pd(near) != 0 {
+                // `may_crest`, lane-wise: the same `curv`, and a `reach`
+                // that is `may_crest`'s but where an output is NaN (then
+                // NaN, and let through: `crest` decides)
+                let a = _mm256_loadu_pd(self.first.as_ptr().add(i));
+                let d2 = _mm256_mul_pd(_mm256_sub_pd(s, b), k(q[1]));
+                let d1 = _mm256_mul_pd(_mm256_sub_pd(b, a), k(q[0]));
+                let curv = _mm256_mul_pd(_mm256_sub_pd(d2, d1), k(q[2]));
+                let bend =
+                    _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(k(2.0), abs(curv)), k(h)), k(h));
+                let reach = _mm256_add_pd(hi, bend);
+                let may = _mm256_and_pd(
+                    near,
+                    _mm256_and_pd(
+                        _mm256_cmp_pd::<_CMP_NLT_UQ>(reach, top),
+                        _mm256_cmp_pd::<_CMP_NEQ_UQ>(curv, k(0.0)),
+                    ),
+                );
+                let m = _mm256_movemask_pd(may);
+                if m != 0 && !self.full {
+                    _mm256_storeu_pd(self.above.as_mut_ptr().add(i), top);
+                    self.maybe
+                        .extend((0..4).filter(|l| m >> l & 1 == 1).map(|l| i + l));
+                } else if m != 0 {
+                    self.crests(i, m, [s, b, a, top, d2, d1, curv, reach]);
+                }
+            }
+            // the peaks, after the tests (which are against the peaks
+            // before): `if v > pk { v } else { pk }`
+            let up = _mm256_movemask_pd(higher);
+            if up != 0 {
+                _mm256_storeu_pd(self.peak.as_mut_ptr().add(i), _mm256_max_pd(v, pk));
+                for l in (0..4).filter(|l| up >> l & 1 == 1) {
+                    self.peak_t[i + l] = t;
+                }
+            }
+        }
+        self.beyond |= _mm256_movemask_pd(over) != 0;
+        quads
+    }
+
+    /// [`Parabola::crest`] on the lanes `m` of quadruple `i` (every
+    /// history full): the same operations in the same order on each lane,
+    /// the crests it finds flagged. `v` holds the quadruple's outputs
+    /// `s`, their last two points `b` and `a`, the peaks before plus the
+    /// skip (`top`), and `crest`'s `d2`, `d1`, `curv` and `reach` (computed
+    /// with `max_pd`, which is `f64::max` unless an output is NaN: such a
+    /// lane is left to `crest` itself).
+    ///
+    /// # Safety
+    /// The processor must have AVX, and `i + 3` must be below the outputs'
+    /// number.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    #[inline]
+    unsafe fn crests(&mut self, i: usize, m: i32, v: [std::arch::x86_64::__m256d; 8]) {
+        use std::arch::x86_64::*;
+        let [s, b, a, top, d2, d1, curv, reach] = v;
+        let p = self.p;
+        let (h, k) = (p.h, |v: f64| _mm256_set1_pd(v));
+        let abs = |x: __m256d| _mm256_andnot_pd(k(-0.0), x);
+        // `crest`'s tests, each a lane's mask of passing
+        let reaches = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GE_OQ>(reach, top),
+            _mm256_cmp_pd::<_CMP_NEQ_UQ>(curv, k(0.0)),
+        );
+        let x = _mm256_sub_pd(
+            k(0.5),
+            _mm256_mul_pd(_mm256_div_pd(d2, _mm256_mul_pd(k(2.0), curv)), k(p.inv_h)),
+        );
+        let inside = _mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GE_OQ>(x, k(0.0)),
+            _mm256_cmp_pd::<_CMP_LE_OQ>(x, k(1.0)),
+        );
+        let xh = _mm256_mul_pd(x, k(h));
+        let q = _mm256_add_pd(
+            _mm256_add_pd(b, _mm256_mul_pd(_mm256_mul_pd(d2, x), k(h))),
+            _mm256_mul_pd(
+                _mm256_mul_pd(
+                    _mm256_mul_pd(_mm256_mul_pd(curv, x), _mm256_sub_pd(x, k(1.0))),
+                    k(h),
+                ),
+                k(h),
+            ),
+        );
+        let crest = _mm256_cmp_pd::<_CMP_NGE_UQ>(_mm256_mul_pd(q, curv), k(0.0));
+        let o = _mm256_loadu_pd(self.oldest.as_ptr().add(i));
+        let d0 = _mm256_mul_pd(_mm256_sub_pd(a, o), k(p.inv_0a));
+        let curv0 = _mm256_mul_pd(_mm256_sub_pd(d1, d0), k(p.inv_0b));
+        let d3 = _mm256_mul_pd(_mm256_sub_pd(curv, curv0), k(p.inv_0c));
+        let w = _mm256_mul_pd(
+            _mm256_mul_pd(_mm256_add_pd(k(p.ab), xh), xh),
+            _mm256_mul_pd(_mm256_sub_pd(x, k(1.0)), k(h)),
+        );
+        let high = _mm256_add_pd(abs(q), _mm256_mul_pd(k(2.0), abs(_mm256_mul_pd(d3, w))));
+        let tops = _mm256_cmp_pd::<_CMP_NLE_UQ>(high, top);
+        let pass = _mm256_and_pd(_mm256_and_pd(reaches, inside), _mm256_and_pd(crest, tops));
+        let pass = _mm256_movemask_pd(pass);
+        let nan = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_UNORD_Q>(s, b));
+        let lanes = |v: __m256d| {
+            let mut out = [0.0; 4];
+            _mm256_storeu_pd(out.as_mut_ptr(), v);
+            out
+        };
+        let (qs, xs) = (lanes(q), lanes(x));
+        for l in (0..4).filter(|l| m >> l & 1 == 1) {
+            let j = i + l;
+            if nan >> l & 1 == 1 {
+                let hist = [self.oldest[j], self.first[j], self.last[j]];
+                if let Some(f) = p.crest(lanes(top)[l], &hist, 3, self.now[j]) {
+                    self.flagged.push((j, f.0, f.1));
+                }
+            } else if pass >> l & 1 == 1 {
+                self.flagged.push((j, qs[l].signum(), xs[l]));
+            }
+        }
+    }
+}
+
+/// The pass of [`Overloads::see_at`]: the outputs into `now`, their peaks,
+/// and whether one is beyond the reference.
+struct Seen<'a> {
+    read: Pass<'a>,
+    now: &'a mut [f64],
+    peak: &'a mut [f64],
+    peak_t: &'a mut [f64],
+    beyond: bool,
+}
+
+impl Seen<'_> {
+    /// Every output, at the pass's width.
+    fn run(&mut self) {
+        let n = self.now.len();
+        #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
+        let mut i = 0;
+        #[cfg(target_arch = "x86_64")]
+        {
+            if self.read.lanes == Lanes::Four {
+                // SAFETY: the processor has AVX and the signals cover
+                // every slot (`Lanes::Four`, [`pass`])
+                i = unsafe { self.quads() };
+            }
+            if self.read.lanes != Lanes::One {
+                i = self.pairs(i);
+            }
+        }
+        for i in i..n {
+            let s = self.read.read(i);
+            self.now[i] = s;
+            self.beyond |= s.abs() > self.read.limit;
+            see(&mut self.peak[i], &mut self.peak_t[i], s, self.read.t);
+        }
+    }
+
+    /// The outputs from `from` two at a time (SSE2), as many pairs as
+    /// are left; returns where the pairs end.
+    #[cfg(target_arch = "x86_64")]
+    fn pairs(&mut self, from: usize) -> usize {
+        use std::arch::x86_64::*;
+        let end = from + (self.now.len() - from) / 2 * 2;
+        for i in (from..end).step_by(2) {
+            // SAFETY: SSE2 is part of x86-64; every load and store is of
+            // lanes `i` and `i + 1 < n` of a slice of length `n`.
+            unsafe {
+                let s = self.read.read2(i);
+                _mm_storeu_pd(self.now.as_mut_ptr().add(i), s);
+                let v = _mm_andnot_pd(_mm_set1_pd(-0.0), s);
+                let pk = _mm_loadu_pd(self.peak.as_ptr().add(i));
+                let higher = _mm_movemask_pd(_mm_cmpgt_pd(v, pk));
+                let over = _mm_cmpgt_pd(v, _mm_set1_pd(self.read.limit));
+                self.beyond |= _mm_movemask_pd(over) != 0;
+                if higher != 0 {
+                    _mm_storeu_pd(self.peak.as_mut_ptr().add(i), _mm_max_pd(v, pk));
+                    for l in (0..2).filter(|l| higher >> l & 1 == 1) {
+                        self.peak_t[i + l] = self.read.t;
+                    }
+                }
+            }
+        }
+        end
+    }
+
+    /// The outputs four at a time (AVX), as many quadruples as there are;
+    /// returns where they end.
+    ///
+    /// # Safety
+    /// As [`Pass::read4`].
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn quads(&mut self) -> usize {
+        use std::arch::x86_64::*;
+        let quads = self.now.len() / 4 * 4;
+        let (sign, limit) = (_mm256_set1_pd(-0.0), _mm256_set1_pd(self.read.limit));
+        let mut over = _mm256_setzero_pd();
+        for i in (0..quads).step_by(4) {
+            let s = self.read.read4(i);
+            _mm256_storeu_pd(self.now.as_mut_ptr().add(i), s);
+            let v = _mm256_andnot_pd(sign, s);
+            let pk = _mm256_loadu_pd(self.peak.as_ptr().add(i));
+            over = _mm256_or_pd(over, _mm256_cmp_pd::<_CMP_GT_OQ>(v, limit));
+            let up = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(v, pk));
+            if up != 0 {
+                _mm256_storeu_pd(self.peak.as_mut_ptr().add(i), _mm256_max_pd(v, pk));
+                for l in (0..4).filter(|l| up >> l & 1 == 1) {
+                    self.peak_t[i + l] = self.read.t;
+                }
+            }
+        }
+        self.beyond |= _mm256_movemask_pd(over) != 0;
+        quads
     }
 }
 
@@ -228,6 +720,8 @@ impl Overloads {
             skip: SKIP_TOL.max(rtol),
             crest_tol: CREST_TOL.max(0.1 * rtol),
             slots: amplifiers.to_vec(),
+            top: amplifiers.iter().max().map_or(0, |&s| s as usize),
+            lanes: Lanes::detect(),
             now: vec![0.0; n],
             hist: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             known: vec![0; n],
@@ -358,104 +852,39 @@ impl Overloads {
     /// [`Overloads::track`] in the common case, every output with two
     /// points or more and a new point: the same tests and peaks as
     /// [`Overloads::track_any`], the outputs read straight from the
-    /// signals and taken two at a time in packed SSE2 operations (on
-    /// x86-64; one at a time elsewhere), without a branch per output: the
-    /// parabola's bound (`may_crest`) is taken only for a pair with an
-    /// output within its change's bound of its peak, and only a pair with
-    /// a new peak stores it.
+    /// signals and taken four at a time in packed AVX operations where the
+    /// processor has them, else two at a time in SSE2 (on x86-64; one at a
+    /// time elsewhere, [`Lanes`]), without a branch per output: only a
+    /// group with an output within its change's bound of its peak or
+    /// above it leaves the common case, the parabola's bound (`may_crest`)
+    /// is taken only for a group with an output within that bound, and
+    /// only a group with a new peak stores it.
     fn track_steady(&mut self, rhs: &Rhs, t: f64) {
-        let skip = self.skip * rhs.prog.reference();
-        let t_run = rhs.offset + t;
         let p = Parabola::new(&self.times, self.most, t);
-        let q = [p.inv_ab, p.inv_h, p.inv_ac];
         let n = self.slots.len();
-        let pass = Pass {
-            sig: &rhs.ws.sig,
-            slots: &self.slots[..n],
-            limit: rhs.prog.reference() * (1.0 + 1e-12),
-            t: t_run,
+        let [oldest, first, last] = &self.hist;
+        self.maybe.clear();
+        let mut steady = Steady {
+            read: pass(rhs, &self.slots[..n], self.top, self.lanes, t),
+            skip: self.skip * rhs.prog.reference(),
+            p: &p,
+            q: [p.inv_ab, p.inv_h, p.inv_ac],
+            h: p.h,
+            now: &mut self.now[..n],
+            oldest: &oldest[..n],
+            first: &first[..n],
+            last: &last[..n],
+            full: self.least >= 3,
+            change: &mut self.change[..n],
+            peak: &mut self.peak[..n],
+            peak_t: &mut self.peak_t[..n],
+            above: &mut self.above[..n],
+            maybe: &mut self.maybe,
+            flagged: &mut self.flagged,
+            beyond: false,
         };
-        let now = &mut self.now[..n];
-        let (first, last) = (&self.hist[1][..n], &self.hist[2][..n]);
-        let change = &mut self.change[..n];
-        let peak = &mut self.peak[..n];
-        let peak_t = &mut self.peak_t[..n];
-        let above = &mut self.above[..n];
-        let maybe = &mut self.maybe;
-        maybe.clear();
-        let mut beyond = false;
-        let pairs = paired(n);
-        #[cfg(target_arch = "x86_64")]
-        for i in (0..pairs).step_by(2) {
-            use std::arch::x86_64::*;
-            // SAFETY: SSE2 is part of x86-64; every load and store is of
-            // lanes `i` and `i + 1 < n` of a slice of length `n`.
-            unsafe {
-                let k = |v: f64| _mm_set1_pd(v);
-                let abs = |x: __m128d| _mm_andnot_pd(k(-0.0), x);
-                let s = pass.read2(i);
-                _mm_storeu_pd(now.as_mut_ptr().add(i), s);
-                let b = _mm_loadu_pd(last.as_ptr().add(i));
-                let d = abs(_mm_sub_pd(s, b));
-                // `if d > c { d } else { c }`, as `max_pd` is
-                let c = _mm_max_pd(d, _mm_loadu_pd(change.as_ptr().add(i)));
-                _mm_storeu_pd(change.as_mut_ptr().add(i), c);
-                let v = abs(s);
-                let hi = _mm_max_pd(abs(b), v);
-                let pk = _mm_loadu_pd(peak.as_ptr().add(i));
-                let top = _mm_add_pd(pk, k(skip));
-                _mm_storeu_pd(above.as_mut_ptr().add(i), top);
-                let near = _mm_cmpge_pd(_mm_add_pd(hi, _mm_mul_pd(k(2.0), c)), top);
-                if _mm_movemask_pd(near) != 0 {
-                    // `may_crest`, lane-wise: the same `curv`, and a
-                    // `reach` that is `may_crest`'s but where an output
-                    // is NaN (then NaN, and let through: `crest` decides)
-                    let a = _mm_loadu_pd(first.as_ptr().add(i));
-                    let curv = _mm_mul_pd(
-                        _mm_sub_pd(
-                            _mm_mul_pd(_mm_sub_pd(s, b), k(q[1])),
-                            _mm_mul_pd(_mm_sub_pd(b, a), k(q[0])),
-                        ),
-                        k(q[2]),
-                    );
-                    let bend =
-                        _mm_mul_pd(_mm_mul_pd(_mm_mul_pd(k(2.0), abs(curv)), k(p.h)), k(p.h));
-                    let reach = _mm_add_pd(hi, bend);
-                    let m = _mm_and_pd(
-                        near,
-                        _mm_and_pd(_mm_cmpnlt_pd(reach, top), _mm_cmpneq_pd(curv, k(0.0))),
-                    );
-                    let m = _mm_movemask_pd(m);
-                    maybe.extend((0..2).filter(|l| m >> l & 1 == 1).map(|l| i + l));
-                }
-                // the peaks, after the tests (which are against the peaks
-                // before): `if v > pk { v } else { pk }`
-                let higher = _mm_movemask_pd(_mm_cmpgt_pd(v, pk));
-                if higher != 0 {
-                    _mm_storeu_pd(peak.as_mut_ptr().add(i), _mm_max_pd(v, pk));
-                    for l in (0..2).filter(|l| higher >> l & 1 == 1) {
-                        peak_t[i + l] = t_run;
-                    }
-                }
-                beyond |= _mm_movemask_pd(_mm_cmpgt_pd(v, k(pass.limit))) != 0;
-            }
-        }
-        for i in pairs..n {
-            let (s, b) = (pass.read(i), last[i]);
-            now[i] = s;
-            let d = (s - b).abs();
-            let c = if d > change[i] { d } else { change[i] };
-            change[i] = c;
-            let (bv, v) = (b.abs(), s.abs());
-            let hi = if bv > v { bv } else { v };
-            let top = peak[i] + skip;
-            above[i] = top;
-            if may_crest(s, b, first[i], hi, c, top, q, p.h) {
-                maybe.push(i);
-            }
-            beyond |= v > pass.limit;
-            see(&mut peak[i], &mut peak_t[i], s, t_run);
-        }
+        steady.run();
+        let beyond = steady.beyond;
         self.flag(&p);
         // the stretch over, for the amplifiers overloaded at `t` (as
         // `take_in`, whose test on an ideal machine `beyond` took)
@@ -535,54 +964,27 @@ impl Overloads {
     /// overloads (no time over: that is counted at the steps' ends). Leaves
     /// the outputs in `now`.
     ///
-    /// One pass reads the outputs from the signals, two at a time in
-    /// packed SSE2 operations (on x86-64): their peaks, and on an ideal
-    /// machine whether one is beyond the reference (the test of
-    /// [`Overloads::any_overloaded`]); only a pair with a new peak stores it.
+    /// One pass reads the outputs from the signals, four at a time in
+    /// packed AVX operations or two in SSE2 ([`Lanes`]): their peaks, and
+    /// on an ideal machine whether one is beyond the reference (the test
+    /// of [`Overloads::any_overloaded`]); only a group with a new peak
+    /// stores it.
     fn see_at(&mut self, rhs: &Rhs, t: f64) {
         let n = self.slots.len();
-        let pass = Pass {
-            sig: &rhs.ws.sig,
-            slots: &self.slots[..n],
-            limit: rhs.prog.reference() * (1.0 + 1e-12),
-            t: rhs.offset + t,
+        let mut seen = Seen {
+            read: pass(rhs, &self.slots[..n], self.top, self.lanes, t),
+            now: &mut self.now[..n],
+            peak: &mut self.peak[..n],
+            peak_t: &mut self.peak_t[..n],
+            beyond: false,
         };
-        let now = &mut self.now[..n];
-        let peak = &mut self.peak[..n];
-        let peak_t = &mut self.peak_t[..n];
-        let mut beyond = false;
-        let pairs = paired(n);
-        #[cfg(target_arch = "x86_64")]
-        for i in (0..pairs).step_by(2) {
-            use std::arch::x86_64::*;
-            // SAFETY: as in `track_steady`
-            unsafe {
-                let s = pass.read2(i);
-                _mm_storeu_pd(now.as_mut_ptr().add(i), s);
-                let v = _mm_andnot_pd(_mm_set1_pd(-0.0), s);
-                let pk = _mm_loadu_pd(peak.as_ptr().add(i));
-                let higher = _mm_movemask_pd(_mm_cmpgt_pd(v, pk));
-                let over = _mm_cmpgt_pd(v, _mm_set1_pd(pass.limit));
-                beyond |= _mm_movemask_pd(over) != 0;
-                if higher != 0 {
-                    _mm_storeu_pd(peak.as_mut_ptr().add(i), _mm_max_pd(v, pk));
-                    for l in (0..2).filter(|l| higher >> l & 1 == 1) {
-                        peak_t[i + l] = pass.t;
-                    }
-                }
-            }
-        }
-        for i in pairs..n {
-            let s = pass.read(i);
-            now[i] = s;
-            beyond |= s.abs() > pass.limit;
-            see(&mut peak[i], &mut peak_t[i], s, pass.t);
-        }
+        seen.run();
+        let (beyond, t_run) = (seen.beyond, seen.read.t);
         let prog = rhs.prog;
         if prog.scaled() && (prog.realistic() || beyond) {
             for (i, &slot) in self.slots.iter().enumerate() {
                 if self.first[i].is_none() && overloaded(rhs, slot) {
-                    self.first[i] = Some(pass.t);
+                    self.first[i] = Some(t_run);
                 }
             }
         }
@@ -686,10 +1088,21 @@ impl Overloads {
     }
 
     /// The overload lamps of the last evaluation, one per amplifier.
+    /// On an ideal machine, the common case (no output beyond the
+    /// reference) is one screen of the outputs at the passes' width, and
+    /// the lamps are then all dark.
     pub fn lamps(&self, rhs: &Rhs, out: &mut [bool]) {
-        let scaled = rhs.prog.scaled();
+        let prog = rhs.prog;
+        let n = out.len().min(self.slots.len());
+        let dark = !prog.scaled()
+            || !prog.realistic()
+                && !pass(rhs, &self.slots[..n], self.top, self.lanes, 0.0).any_beyond();
+        if dark {
+            out[..n].fill(false);
+            return;
+        }
         for (l, &slot) in out.iter_mut().zip(&self.slots) {
-            *l = scaled && overloaded(rhs, slot);
+            *l = overloaded(rhs, slot);
         }
     }
 
@@ -848,26 +1261,54 @@ pub(super) mod tests {
         }
     }
 
-    /// `track` (the pair pass once every history has two points) and
-    /// `track_any` (one output at a time, every test as written) give the
-    /// same peaks, peak times, changes, overloads and flagged crests, to
-    /// the bit, over oscillating outputs with steps of varying length,
-    /// overloads, jumps at switches, an odd number of amplifiers (the
-    /// pass's last output alone), and a loose rtol (its wider skip).
+    /// The widths this processor has, narrowest first.
+    fn widths() -> Vec<Lanes> {
+        let widest = Lanes::detect();
+        [Lanes::One, Lanes::Two, Lanes::Four]
+            .into_iter()
+            .filter(|&l| l as u8 <= widest as u8)
+            .collect()
+    }
+
+    /// `track` (the packed passes once every history has two points, at
+    /// each width the processor has) and `track_any` (one output at a
+    /// time, every test as written) give the same peaks, peak times,
+    /// changes, overloads and flagged crests, to the bit, and so do
+    /// `look` at a point inside each step (its packed pass against the
+    /// one-output one) and the lamps (against `overloaded`), over
+    /// oscillating outputs with steps of varying length, overloads, jumps
+    /// at switches, amplifiers in numbers that leave each width's tail
+    /// (48: twelve quadruples; 47: a pair and one left; 45: one left),
+    /// a NaN output now and then, and a loose rtol (its wider skip).
     #[test]
-    fn the_pair_pass_is_the_one_output_pass() {
+    fn the_wide_passes_are_the_one_output_pass() {
         let (patch, _) = load(Path::new("patches/copying_scaled.ron")).expect("bundled patch");
         let prog = compile(&patch).expect("compiles");
         let mut rhs = Rhs::new(&prog);
         let reference = prog.reference();
         let all = prog.amplifiers();
+        assert_eq!(all.len(), 48);
+        #[cfg(target_arch = "x86_64")]
+        assert_eq!(
+            widths().len(),
+            if std::arch::is_x86_feature_detected!("avx") {
+                3
+            } else {
+                2
+            }
+        );
         // a fixed step (the constants) and a loose rtol (a wider skip):
         // both passes must read the run's skip, not the constant
-        for (amps, rtol) in [
+        let cases = [
             (all, 0.0),
-            (&all[..all.len() / 2 * 2 - 1], 0.0),
+            (&all[..47], 0.0),
+            (&all[..45], 0.0),
             (all, 1e-3),
-        ] {
+        ];
+        for ((amps, rtol), lanes) in cases
+            .into_iter()
+            .flat_map(|c| widths().into_iter().map(move |l| (c, l)))
+        {
             let mut rng = Lcg(amps.len() as u64);
             let wave: Vec<(f64, f64, f64)> = amps
                 .iter()
@@ -877,7 +1318,9 @@ pub(super) mod tests {
                 })
                 .collect();
             let (mut fast, mut slow) = (Overloads::new(amps, rtol), Overloads::new(amps, rtol));
-            let (mut t, mut flagged) = (0.0, 0);
+            (fast.lanes, slow.lanes) = (lanes, Lanes::One);
+            let (mut t, mut flagged, mut lit) = (0.0, 0, 0);
+            let mut lamps = vec![false; amps.len()];
             let set = |rhs: &mut Rhs, t: f64, jump: f64| {
                 for (&slot, &(a, w, ph)) in amps.iter().zip(&wave) {
                     rhs.ws.sig[slot as usize] = a * (w * t + ph).sin() + jump;
@@ -891,6 +1334,10 @@ pub(super) mod tests {
                 let tn = t + 1e-3 * (0.2 + rng.next());
                 let jump = if k % 500 == 499 { 0.5 } else { 0.0 };
                 set(&mut rhs, tn, jump);
+                if k % 300 == 150 {
+                    // a NaN now and then: the lanes left to `crest`
+                    rhs.ws.sig[amps[k / 300 % amps.len()] as usize] = f64::NAN;
+                }
                 let f = fast.track(&rhs, tn);
                 slow.flagged.clear();
                 slow.track_any(&rhs, tn);
@@ -900,6 +1347,15 @@ pub(super) mod tests {
                 if jump != 0.0 {
                     fast.restart(&rhs, tn);
                     slow.restart(&rhs, tn);
+                }
+                // a point inside the step (a sample), and its lamps
+                set(&mut rhs, 0.5 * (t + tn), jump);
+                fast.look(&rhs, 0.5 * (t + tn));
+                slow.look(&rhs, 0.5 * (t + tn));
+                fast.lamps(&rhs, &mut lamps);
+                for (&l, &slot) in lamps.iter().zip(amps) {
+                    assert_eq!(l, overloaded(&rhs, slot), "step {k}");
+                    lit += usize::from(l);
                 }
                 t = tn;
             }
@@ -914,6 +1370,7 @@ pub(super) mod tests {
             let least = if rtol > 0.0 { 20 } else { 100 };
             assert!(flagged > least, "{flagged} crests flagged");
             assert!(fast.first.iter().any(Option::is_some));
+            assert!(lit > 100, "{lit} lamps lit");
         }
     }
 }
