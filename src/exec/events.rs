@@ -29,6 +29,7 @@
 //! relay never slides; where an ideal one would, it chatters at the rate
 //! its delay allows.
 
+use super::overload::Lanes;
 use super::record::{chatter, Chatter, Event, EventKind};
 use super::stepper::{State, Stepper};
 use super::{Rhs, RunError};
@@ -170,6 +171,12 @@ pub struct Events {
     prev: Vec<f64>,
     prev_h: f64,
     prev_end: Vec<f64>,
+    /// This step's ends, copied by [`Events::quiet`]'s pass: the history
+    /// after a step without an event (swapped with `prev`, `prev_end`).
+    next: Vec<f64>,
+    next_end: Vec<f64>,
+    /// The width [`Events::quiet`] takes the switches at ([`Lanes`]).
+    lanes: Lanes,
     /// Whether [`Events::locate`] evaluated inside the step just taken
     /// (the workspace then holds that point, not the step's end).
     pub looked: bool,
@@ -227,6 +234,9 @@ impl Events {
             prev: vec![f64::NAN; n],
             prev_h: f64::NAN,
             prev_end: vec![f64::NAN; n],
+            next: vec![f64::NAN; n],
+            next_end: vec![f64::NAN; n],
+            lanes: Lanes::detect(),
             looked: false,
         }
     }
@@ -250,6 +260,98 @@ impl Events {
             .map(|(r, w)| r * (0.125 * (w * h) * (w * h)).min(2.0))
             .sum();
         g <= dev
+    }
+
+    /// The screen of [`Events::locate`], one pass over the switches side by
+    /// side without a branch: whether the guards' last three points are
+    /// known (the step starts, bit for bit, where the last one without an
+    /// event ended), and whether no guard has anything to look at in a
+    /// step of `h`: every guard at both ends a normal number above zero and
+    /// above its noise's swing (no crossing, none the noise could make,
+    /// [`Events::noise_may_cross`]) and, with the history, far from zero
+    /// ([`far_from_zero`], the same operations: no dip to look for). Where
+    /// that holds the loop over the switches would pass over every one.
+    /// The pass also copies the step's ends into `next`, `next_end`.
+    fn quiet(&mut self, h: f64) -> (bool, bool) {
+        #[cfg(target_arch = "x86_64")]
+        if self.lanes == Lanes::Four {
+            // SAFETY: the processor has AVX (`Lanes::Four`)
+            return unsafe { self.quiet_avx(h) };
+        }
+        self.quiet_from(0, [true; 3], h)
+    }
+
+    /// [`Events::quiet`] on the switches from `from`, one at a time, after
+    /// the ones before: whether every start matched its history's end,
+    /// every guard was clear of zero and its noise, every one far from
+    /// zero (`so_far`).
+    #[inline(always)]
+    fn quiet_from(&mut self, from: usize, so_far: [bool; 3], h: f64) -> (bool, bool) {
+        let hp = self.prev_h;
+        let n = self.start.len();
+        let (start, end) = (&self.start[..n], &self.end[..n]);
+        let (prev, prev_end, swing) = (&self.prev[..n], &self.prev_end[..n], &self.swing[..n]);
+        let (next, next_end) = (&mut self.next[..n], &mut self.next_end[..n]);
+        let [mut same, mut clear, mut far] = so_far;
+        for i in from..n {
+            let (g0, g1, gp) = (start[i], end[i], prev[i]);
+            let m = if g0 < g1 { g0 } else { g1 };
+            same &= g0 == prev_end[i];
+            clear &= (g0 > 1e-200) & (g1 > 1e-200) & (m > swing[i]);
+            far &= m * hp > (g1 - g0).abs() * hp + (g0 - gp).abs() * h;
+            (next[i], next_end[i]) = (g0, g1);
+        }
+        let history = hp > 0.0 && same;
+        (history, clear && (far || !history))
+    }
+
+    /// [`Events::quiet`]'s pass on the switches four at a time in packed
+    /// AVX operations, the same operations on each lane (`min_pd` is
+    /// `if g0 < g1 { g0 } else { g1 }`), the rest one at a time.
+    ///
+    /// # Safety
+    /// The processor must have AVX.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn quiet_avx(&mut self, h: f64) -> (bool, bool) {
+        use std::arch::x86_64::*;
+        let n = self.start.len();
+        let quads = n / 4 * 4;
+        // every vector is one per switch: the loads and stores below are
+        // of lanes `i` to `i + 3 < n`
+        let (start, end) = (&self.start[..n], &self.end[..n]);
+        let (prev, prev_end, swing) = (&self.prev[..n], &self.prev_end[..n], &self.swing[..n]);
+        let (next, next_end) = (&mut self.next[..n], &mut self.next_end[..n]);
+        let k = |v: f64| _mm256_set1_pd(v);
+        let abs = |x: __m256d| _mm256_andnot_pd(k(-0.0), x);
+        let (hp, hv, tiny) = (k(self.prev_h), k(h), k(1e-200));
+        let all = _mm256_cmp_pd::<_CMP_EQ_OQ>(k(0.0), k(0.0));
+        let (mut same, mut clear, mut far) = (all, all, all);
+        for i in (0..quads).step_by(4) {
+            let g0 = _mm256_loadu_pd(start.as_ptr().add(i));
+            let g1 = _mm256_loadu_pd(end.as_ptr().add(i));
+            let pe = _mm256_loadu_pd(prev_end.as_ptr().add(i));
+            let gp = _mm256_loadu_pd(prev.as_ptr().add(i));
+            let sw = _mm256_loadu_pd(swing.as_ptr().add(i));
+            let m = _mm256_min_pd(g0, g1);
+            same = _mm256_and_pd(same, _mm256_cmp_pd::<_CMP_EQ_OQ>(g0, pe));
+            let above = _mm256_and_pd(
+                _mm256_cmp_pd::<_CMP_GT_OQ>(g0, tiny),
+                _mm256_cmp_pd::<_CMP_GT_OQ>(g1, tiny),
+            );
+            let above = _mm256_and_pd(above, _mm256_cmp_pd::<_CMP_GT_OQ>(m, sw));
+            clear = _mm256_and_pd(clear, above);
+            let apart = _mm256_add_pd(
+                _mm256_mul_pd(abs(_mm256_sub_pd(g1, g0)), hp),
+                _mm256_mul_pd(abs(_mm256_sub_pd(g0, gp)), hv),
+            );
+            let margin = _mm256_cmp_pd::<_CMP_GT_OQ>(_mm256_mul_pd(m, hp), apart);
+            far = _mm256_and_pd(far, margin);
+            _mm256_storeu_pd(next.as_mut_ptr().add(i), g0);
+            _mm256_storeu_pd(next_end.as_mut_ptr().add(i), g1);
+        }
+        let every = |v: __m256d| _mm256_movemask_pd(v) == 0b1111;
+        self.quiet_from(quads, [every(same), every(clear), every(far)], h)
     }
 
     /// The repetition time of the earliest delayed switch still to come
@@ -321,8 +423,11 @@ impl Events {
     ) -> Result<Option<f64>, RunError> {
         let mut earliest: Option<f64> = None;
         let tol = EVENT_TOL * rhs.t.abs().max(1.0) / h;
-        // the guards' last three points, if no switch came between
-        let history = self.prev_h > 0.0 && self.start == self.prev_end;
+        // the guards' last three points, if no switch came between, and
+        // whether the loop below would pass over every switch (the common
+        // case, then skipped)
+        let (history, quiet) = self.quiet(h);
+        let n = if quiet { 0 } else { self.start.len() };
         let mut looked = false;
         // guards at fraction `m` of the step (modes frozen)
         let mut guard_at = |m: f64, i: usize, rhs: &mut Rhs| -> Result<f64, RunError> {
@@ -331,7 +436,7 @@ impl Events {
             rhs.eval(rhs.t + m * h, &mid.x, &mut mid.f)?;
             Ok(rhs.ws.guards[i])
         };
-        for i in 0..self.start.len() {
+        for i in 0..n {
             let (g0, g1) = (self.start[i], self.end[i]);
             // a relay whose switch is due later has crossed already
             if g1.is_nan() || self.due[i].is_finite() {
@@ -436,18 +541,22 @@ impl Events {
         // delayed comparators that crossed before the event: due from now
         // on (at the time the executor computes for the event, to the bit,
         // if theirs is it)
+        // (only a delayed comparator is ever crossed)
         let stop = earliest.unwrap_or(f64::INFINITY);
-        for (c, due) in self.crossed.iter_mut().zip(&mut self.due) {
-            if *c < stop {
-                *due = rhs.t + (*c + self.delay / h) * h;
+        if self.delay > 0.0 {
+            for (c, due) in self.crossed.iter_mut().zip(&mut self.due) {
+                if *c < stop {
+                    *due = rhs.t + (*c + self.delay / h) * h;
+                }
+                *c = f64::NAN;
             }
-            *c = f64::NAN;
         }
         self.looked = looked;
-        // the history for the next step's grazing guards
+        // the history for the next step's grazing guards: this step's
+        // ends, as the screen copied them
         if earliest.is_none() {
-            self.prev.copy_from_slice(&self.start);
-            self.prev_end.copy_from_slice(&self.end);
+            std::mem::swap(&mut self.prev, &mut self.next);
+            std::mem::swap(&mut self.prev_end, &mut self.next_end);
             self.prev_h = h;
         } else {
             self.prev_h = f64::NAN;
@@ -704,6 +813,124 @@ mod tests {
         assert!(
             screened >= far && far > 100_000,
             "{screened} screened, {far} far"
+        );
+    }
+
+    /// Events on `n` switches whose noise swings by `swing` (a machine
+    /// without a program: only the fields the screen reads matter).
+    fn bare(swing: &[f64], probe: f64) -> Events {
+        let n = swing.len();
+        let nan = vec![f64::NAN; n];
+        Events {
+            start: vec![0.0; n],
+            end: vec![0.0; n],
+            log: Vec::new(),
+            held: Vec::new(),
+            repeats: 0,
+            last_t: f64::NAN,
+            delay: 0.0,
+            due: vec![f64::INFINITY; n],
+            crossed: nan.clone(),
+            delayed: vec![false; n],
+            lines: swing
+                .iter()
+                .map(|&s| [0.5 * s / NOISE_LINES as f64; NOISE_LINES])
+                .collect(),
+            swing: swing.to_vec(),
+            omega: [1e3; NOISE_LINES],
+            probe,
+            prev: nan.clone(),
+            prev_h: f64::NAN,
+            prev_end: nan.clone(),
+            next: nan.clone(),
+            next_end: nan,
+            lanes: Lanes::detect(),
+            looked: false,
+        }
+    }
+
+    /// The quiet pass says "nothing to look at" only where the loop of
+    /// `locate` passes over every switch: each guard at or above zero at
+    /// both ends, none the noise could take across ([`Events::noise_may_cross`]),
+    /// and with the history none `far_from_zero` leaves to `graze`; its
+    /// history is the slice comparison it replaces, and it copies the
+    /// step's ends; four lanes wide (where the processor has AVX) and one
+    /// at a time it answers the same. Over 200 000 sets of one to nine
+    /// guards, from far above zero to across it, with and without noise,
+    /// NaN and -0 among them; and it is quiet for most sets well away from
+    /// zero (else it screens nothing).
+    #[test]
+    fn the_quiet_pass_is_the_loop_passing_over() {
+        let mut rng = Lcg(15);
+        let (mut quiet_far, mut far_sets, mut loud) = (0, 0, 0);
+        for k in 0..200_000 {
+            let noisy = k % 3 == 0;
+            let n = 1 + k % 9;
+            let swing: Vec<f64> = (0..n)
+                .map(|_| if noisy { 1e-3 * rng.next() } else { 0.0 })
+                .collect();
+            let mut ev = bare(&swing, if noisy { 1e-4 } else { f64::INFINITY });
+            let h = 10f64.powf(-6.0 + 4.0 * rng.next());
+            ev.prev_h = if k % 7 == 0 {
+                f64::NAN
+            } else {
+                h * 10f64.powf(-1.0 + 2.0 * rng.next())
+            };
+            let low = k % 2 == 0;
+            for i in 0..n {
+                let g = |rng: &mut Lcg| {
+                    let v = if low {
+                        1e-2 * (rng.next() - 0.1)
+                    } else {
+                        1.0 + 1e-3 * rng.next()
+                    };
+                    match (rng.next() * 1000.0) as u32 {
+                        0 => f64::NAN,
+                        1 => -0.0,
+                        _ => v,
+                    }
+                };
+                ev.start[i] = g(&mut rng);
+                ev.end[i] = g(&mut rng);
+                ev.prev[i] = g(&mut rng);
+                ev.prev_end[i] = if rng.next() < 0.9 {
+                    ev.start[i]
+                } else {
+                    g(&mut rng)
+                };
+            }
+            let (history, quiet) = ev.quiet(h);
+            ev.lanes = Lanes::One;
+            assert_eq!(ev.quiet(h), (history, quiet), "set {k}");
+            assert_eq!(history, ev.prev_h > 0.0 && ev.start == ev.prev_end);
+            assert!(ev
+                .next
+                .iter()
+                .zip(&ev.start)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+            assert!(ev
+                .next_end
+                .iter()
+                .zip(&ev.end)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+            let passes = (0..n).all(|i| {
+                let (g0, g1) = (ev.start[i], ev.end[i]);
+                g0 >= 0.0
+                    && g1 >= 0.0
+                    && !ev.noise_may_cross(i, g0, g1, h)
+                    && (!history || far_from_zero(ev.prev[i], g0, g1, ev.prev_h, h))
+            });
+            assert!(!quiet || passes, "set {k}");
+            loud += usize::from(!quiet);
+            if !low && history {
+                far_sets += 1;
+                quiet_far += usize::from(quiet);
+            }
+        }
+        assert!(loud > 50_000, "{loud} sets looked at");
+        assert!(
+            quiet_far * 10 > far_sets * 9,
+            "{quiet_far} of {far_sets} far sets quiet"
         );
     }
 }

@@ -173,7 +173,7 @@ fn vertex(a: f64, ga: f64, b: f64, gb: f64, c: f64, gc: f64) -> Option<(f64, f64
 /// them (`the_wide_passes_are_the_one_output_pass`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-enum Lanes {
+pub(super) enum Lanes {
     One,
     Two,
     Four,
@@ -181,7 +181,7 @@ enum Lanes {
 
 impl Lanes {
     /// The widest this processor has.
-    fn detect() -> Self {
+    pub(super) fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx") {
@@ -568,6 +568,13 @@ impl Steady<'_> {
             _mm256_cmp_pd::<_CMP_GE_OQ>(x, k(0.0)),
             _mm256_cmp_pd::<_CMP_LE_OQ>(x, k(1.0)),
         );
+        // the lanes left to decide: a vertex inside the step, or a NaN
+        // output (decided by `crest` itself); most lanes stop here
+        let nan = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_UNORD_Q>(s, b));
+        let todo = m & (_mm256_movemask_pd(_mm256_and_pd(reaches, inside)) | nan);
+        if todo == 0 {
+            return;
+        }
         let xh = _mm256_mul_pd(x, k(h));
         let q = _mm256_add_pd(
             _mm256_add_pd(b, _mm256_mul_pd(_mm256_mul_pd(d2, x), k(h))),
@@ -592,14 +599,17 @@ impl Steady<'_> {
         let tops = _mm256_cmp_pd::<_CMP_NLE_UQ>(high, top);
         let pass = _mm256_and_pd(_mm256_and_pd(reaches, inside), _mm256_and_pd(crest, tops));
         let pass = _mm256_movemask_pd(pass);
-        let nan = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_UNORD_Q>(s, b));
         let lanes = |v: __m256d| {
             let mut out = [0.0; 4];
             _mm256_storeu_pd(out.as_mut_ptr(), v);
             out
         };
         let (qs, xs) = (lanes(q), lanes(x));
-        for l in (0..4).filter(|l| m >> l & 1 == 1) {
+        // the lanes of `todo`, lowest first (amplifier order)
+        let mut left = todo;
+        while left != 0 {
+            let l = left.trailing_zeros() as usize;
+            left &= left - 1;
             let j = i + l;
             if nan >> l & 1 == 1 {
                 let hist = [self.oldest[j], self.first[j], self.last[j]];

@@ -90,9 +90,6 @@ impl Sampler {
     /// Record the traces of the last evaluation as the sample at `t` of
     /// repetition `rep` (starting at `offset`), with the overload lamps.
     pub fn take(&mut self, rhs: &Rhs, plan: &RunPlan, overloads: &Overloads, t: f64, rep: u32) {
-        for (v, tr) in self.values.iter_mut().zip(&plan.traces) {
-            *v = rhs.ws.sig[tr.slot as usize];
-        }
         let t = rhs.offset + t;
         let rec = &mut self.record;
         if rec.times.len() >= self.keep.saturating_mul(2) {
@@ -107,8 +104,13 @@ impl Sampler {
         }
         rec.times.push(t);
         rec.repetition.push(rep);
-        for (tr, v) in rec.traces.iter_mut().zip(&self.values) {
-            tr.values.push(*v);
+        // each trace's signal read once, into the latest sample and its
+        // trace in one pass
+        let sig = &rhs.ws.sig;
+        let latest = self.values.iter_mut().zip(&plan.traces);
+        for ((v, tr), data) in latest.zip(&mut rec.traces) {
+            *v = sig[tr.slot as usize];
+            data.values.push(*v);
         }
         self.next += 1;
         overloads.lamps(rhs, &mut self.lamps);
