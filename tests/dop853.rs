@@ -14,6 +14,7 @@ fn dop853(rtol: f64, atol: f64) -> Method {
         rtol,
         atol,
         max_step: None,
+        beta: 0.0,
     }
 }
 
@@ -91,6 +92,7 @@ fn the_error_falls_as_the_eighth_power_of_the_step() {
                 rtol: 1e-3,
                 atol: 1e-3,
                 max_step: Some(h),
+                beta: 0.0,
             },
         );
         let r = run(&p);

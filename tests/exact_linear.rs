@@ -18,6 +18,7 @@ fn sine(exact: bool, max_step: f64) -> anacomp::patch::Patch {
             rtol: 1e-3,
             atol: 1e-6,
             max_step: Some(max_step),
+            beta: 0.0,
         },
     );
     p.run.exact_linear = exact;
@@ -182,6 +183,7 @@ fn the_copying_patch_keeps_its_sine_at_long_steps() {
             rtol: 3e-3,
             atol: 1e-5,
             max_step: Some(0.022),
+            beta: 0.0,
         },
     );
     p.record.push(Trace {

@@ -407,6 +407,7 @@ fn patch(finite: bool) -> impl Strategy<Value = Patch> {
                 rtol,
                 atol,
                 max_step,
+                beta: 0.0,
             }
         }),
     ];

@@ -229,6 +229,7 @@ fn delta_d_of_the_scaled_patch_converges_with_tolerance_and_step() {
             rtol,
             atol: rtol * 1e-4,
             max_step: None,
+            beta: 0.0,
         })
     };
     let (reference, ref_steps) = dp(1e-10);

@@ -80,6 +80,7 @@ fn tight(p: &Patch) -> Patch {
         rtol: 1e-10,
         atol: 1e-12,
         max_step: None,
+        beta: 0.0,
     };
     p
 }
@@ -913,6 +914,7 @@ fn random_case(seed: u64, on_grid: bool) -> Case {
                 rtol: 1e-10,
                 atol: 1e-12,
                 max_step: None,
+                beta: 0.0,
             },
             duration,
             record_interval: duration / 50.0,

@@ -114,19 +114,21 @@ pub fn copying_at(rtol: f64) -> Workload {
 }
 
 /// `method` at `rtol`, `atol = rtol · 1e-3` (the bundled copying patches'
-/// ratio), its family and `max_step` kept; a fixed step is returned as it is.
+/// ratio), its family, `max_step` and `beta` kept; a fixed step is returned as it is.
 pub fn at_tolerance(method: &Method, rtol: f64) -> Method {
     let atol = rtol * 1e-3;
     match *method {
-        Method::DormandPrince { max_step, .. } => Method::DormandPrince {
+        Method::DormandPrince { max_step, beta, .. } => Method::DormandPrince {
             rtol,
             atol,
             max_step,
+            beta,
         },
-        Method::Dop853 { max_step, .. } => Method::Dop853 {
+        Method::Dop853 { max_step, beta, .. } => Method::Dop853 {
             rtol,
             atol,
             max_step,
+            beta,
         },
         ref m @ Method::Rk4 { .. } => m.clone(),
     }
@@ -145,12 +147,14 @@ pub fn as_dp5(mut w: Workload) -> Workload {
         rtol,
         atol,
         max_step,
+        beta,
     } = w.patch.run.method
     {
         w.patch.run.method = Method::DormandPrince {
             rtol,
             atol,
             max_step,
+            beta,
         };
     }
     let name = format!("{} DP5", w.name);
@@ -379,12 +383,14 @@ pub fn scaled_at(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>) -> W
                 rtol,
                 atol,
                 max_step,
+                beta: 0.0,
             }
         } else {
             Method::DormandPrince {
                 rtol,
                 atol,
                 max_step,
+                beta: 0.0,
             }
         };
     }

@@ -161,6 +161,7 @@ pub fn monodromy(
             atol,
             // at least eight steps a period, so events are not stepped over
             max_step: Some(period / 8.0),
+            beta: 0.0,
         },
         duration: period,
         record_interval: period,

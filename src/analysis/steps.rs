@@ -250,6 +250,7 @@ mod tests {
             rtol: 1e-6,
             atol: 1e-9,
             max_step: None,
+            beta: 0.0,
         };
         let rk4 = Method::Rk4 { step: 1e-3 };
         for z in [

@@ -783,6 +783,7 @@ pub fn unscaled_patch_with_input(
                 atol: PATCH_ATOL,
                 max_step: (w_max > 0.0 && SINE_STEP / w_max < omega_hat * RECORD_INTERVAL)
                     .then(|| SINE_STEP / w_max),
+                beta: 0.0,
             },
             duration: omega_hat * end,
             record_interval: omega_hat * RECORD_INTERVAL,

@@ -38,6 +38,7 @@ pub fn dp(rtol: f64, atol: f64) -> Method {
         rtol,
         atol,
         max_step: None,
+        beta: 0.0,
     }
 }
 

@@ -31,6 +31,14 @@ pub struct StepControl {
     /// The exponent of the error, `1/(q + 1)` for the order `q` of the
     /// estimate that sets the step (also the starting step's).
     pub exponent: f64,
+    /// The weight of the previous accepted step's error in the next step
+    /// (a PI controller, Hairer's "Lund" stabilisation; 0: the error of the
+    /// last attempt alone, an I controller).
+    pub beta: f64,
+    /// How much of `beta` the error's exponent gives up, so that the two
+    /// exponents together keep the controller's order: Hairer's 0.75 in
+    /// DOPRI5, 0.2 in DOP853.
+    pub beta_share: f64,
 }
 
 /// On a noisy machine, the span of the controller's memory in noise
@@ -51,6 +59,11 @@ pub const NOISE_MEMORY: f64 = 20.0;
 /// [`NOISE_MEMORY`] noise intervals of the named machine.
 const MEMORY_SLOTS: usize = 64;
 
+/// The previous error a PI controller starts from (Hairer's `facold`
+/// before the first step) and the least it remembers: an attempt with
+/// next to no error must not let the following step grow without bound.
+const ERR_OLD_START: f64 = 1e-4;
+
 /// The step-size state of an adaptive method.
 #[derive(Debug)]
 pub struct Adaptive {
@@ -63,6 +76,9 @@ pub struct Adaptive {
     h: f64,
     /// Whether the last attempt was rejected (the step then must not grow).
     last_rejected: bool,
+    /// The last accepted step's scaled error, at least 1e-4 (Hairer's
+    /// `facold`; read only with a PI controller, `beta > 0`).
+    err_old: f64,
     control: StepControl,
     /// The step the last `choose` planned, before cutting it to its target
     /// (0: not cut).
@@ -97,6 +113,7 @@ impl Adaptive {
             max_step,
             h: 0.0,
             last_rejected: false,
+            err_old: ERR_OLD_START,
             control,
             planned: 0.0,
             window: 0.0,
@@ -108,6 +125,12 @@ impl Adaptive {
             last_t: 0.0,
             mean: Vec::new(),
         }
+    }
+
+    /// The step control's weight of the previous accepted step's error
+    /// (see [`StepControl::beta`]).
+    pub fn set_beta(&mut self, beta: f64) {
+        self.control.beta = beta;
     }
 
     /// The scale state `i`'s error is measured against over a step from
@@ -247,6 +270,17 @@ impl Adaptive {
         let accept = err <= 1.0 && err.is_finite();
         let mut fac = if err == 0.0 {
             c.fac_max
+        } else if err.is_finite() && c.beta > 0.0 {
+            // Hairer's DOPRI5 and DOP853: err^−(1/(q+1) − share·β) ·
+            // err_old^β after an accepted attempt, the first factor alone
+            // after a rejected one
+            let fac = c.safety * err.powf(-(c.exponent - c.beta_share * c.beta));
+            let fac = if accept {
+                fac * self.err_old.powf(c.beta)
+            } else {
+                fac
+            };
+            fac.clamp(c.fac_min, c.fac_max)
         } else if err.is_finite() {
             (c.safety * err.powf(-c.exponent)).clamp(c.fac_min, c.fac_max)
         } else {
@@ -266,6 +300,7 @@ impl Adaptive {
             // step the problem allows: the planned one stands
             self.h = (h * fac).max(self.planned);
             self.last_rejected = false;
+            self.err_old = err.max(ERR_OLD_START);
         } else {
             self.h = h * fac.min(1.0);
             self.last_rejected = true;
@@ -307,10 +342,12 @@ impl Adaptive {
             Restart::Reset => {
                 self.h = 0.0;
                 self.last_rejected = false;
+                self.err_old = ERR_OLD_START;
                 self.forget();
             }
             Restart::Mode => {
                 self.h = 0.0;
+                self.err_old = ERR_OLD_START;
                 self.forget();
             }
             // a step cut short by an event must not shrink the next one

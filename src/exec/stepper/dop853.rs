@@ -313,6 +313,8 @@ impl Dop853 {
             fac_min: tab::FAC_MIN,
             fac_max: tab::FAC_MAX,
             exponent: tab::EXPONENT,
+            beta: 0.0,
+            beta_share: 0.2,
         };
         Dop853 {
             adapt: Adaptive::new(rtol, atol, max_step, control),
@@ -323,6 +325,12 @@ impl Dop853 {
             cont: vec![0.0; 7 * n],
             end: State::new(n),
         }
+    }
+
+    /// The same, with the step control's `beta` (a PI controller if > 0).
+    pub fn with_beta(mut self, beta: f64) -> Self {
+        self.adapt.set_beta(beta);
+        self
     }
 
     /// Evaluate stage `s` of a step of `h` from `x` at `t` into its rates.

@@ -32,6 +32,8 @@ impl DormandPrince {
             fac_min: dp::FAC_MIN,
             fac_max: dp::FAC_MAX,
             exponent: 0.2,
+            beta: 0.0,
+            beta_share: 0.75,
         };
         DormandPrince {
             adapt: Adaptive::new(rtol, atol, max_step, control),
@@ -47,6 +49,12 @@ impl DormandPrince {
     /// left out of the error norm.
     pub fn with_exact(mut self, exact: Option<Exact>) -> Self {
         self.exact = exact;
+        self
+    }
+
+    /// The same, with the step control's `beta` (a PI controller if > 0).
+    pub fn with_beta(mut self, beta: f64) -> Self {
+        self.adapt.set_beta(beta);
         self
     }
 }

@@ -129,38 +129,51 @@ pub fn for_method(
             rtol,
             atol,
             max_step,
+            beta,
         } => {
-            let m = adaptive(s, &positive, rtol, atol, max_step)?;
+            let m = adaptive(s, &positive, rtol, atol, max_step, beta)?;
             let exact = if s.exact_linear {
                 Exact::find(prog)
             } else {
                 None
             };
-            Box::new(DormandPrince::new(rtol, atol, m, n).with_exact(exact))
+            Box::new(
+                DormandPrince::new(rtol, atol, m, n)
+                    .with_exact(exact)
+                    .with_beta(beta),
+            )
         }
         Method::Dop853 {
             rtol,
             atol,
             max_step,
+            beta,
         } => {
-            let m = adaptive(s, &positive, rtol, atol, max_step)?;
-            Box::new(Dop853::new(rtol, atol, m, n))
+            let m = adaptive(s, &positive, rtol, atol, max_step, beta)?;
+            Box::new(Dop853::new(rtol, atol, m, n).with_beta(beta))
         }
     })
 }
 
-/// An adaptive method's tolerances checked, and its largest step: the
-/// patch's or the record interval (a relay on a noisy machine is looked at
-/// inside a long step instead: `Events::locate`).
+/// An adaptive method's tolerances and step control's `beta` checked, and
+/// its largest step: the patch's or the record interval (a relay on a
+/// noisy machine is looked at inside a long step instead: `Events::locate`).
 fn adaptive(
     s: &RunSettings,
     positive: &impl Fn(f64, &str) -> Result<(), RunError>,
     rtol: f64,
     atol: f64,
     max_step: Option<f64>,
+    beta: f64,
 ) -> Result<f64, RunError> {
     positive(rtol, "rtol")?;
     positive(atol, "atol")?;
+    if !crate::patch::BETA_RANGE.contains(&beta) {
+        return Err(RunError::Settings(format!(
+            "the step control's beta must be within 0 to 0.2 (0: the last attempt's error \
+             alone), not {beta}"
+        )));
+    }
     let m = max_step.unwrap_or(s.record_interval);
     positive(m, "max_step")?;
     Ok(m)

@@ -146,6 +146,7 @@ pub(super) fn settings(section: &str) -> Option<Fields> {
             ("rtol", Number, false),
             ("atol", Number, false),
             ("max_step", Number, true),
+            ("beta", Number, true),
         ],
         "repetitive" => &[("period", Number, false), ("count", Number, false)],
         _ => return None,

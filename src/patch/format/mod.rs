@@ -478,8 +478,14 @@ pub struct XyPlot {
     pub y: String,
 }
 
-/// The integration method.
+/// The values an adaptive method's `beta` may take: Hairer's bound (his
+/// DOPRI5 and DOP853 refuse a larger one).
+pub const BETA_RANGE: std::ops::RangeInclusive<f64> = 0.0..=0.2;
+
+/// The integration method (a field it does not have, such as `beta` on
+/// `Rk4`, is an error, not ignored).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Method {
     /// Classical fixed-step Runge–Kutta of order 4.
     Rk4 {
@@ -495,6 +501,11 @@ pub enum Method {
         /// Largest step allowed (computer seconds); none: the record interval.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         max_step: Option<f64>,
+        /// The step control's weight of the previous step's error, 0 to
+        /// 0.2 (0: the last attempt's error alone; Hairer's DOPRI5 uses
+        /// 0.04): fewer rejected steps where the step is held by stability.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        beta: f64,
     },
     /// Adaptive Dormand–Prince 8(5,3) with dense output of order 7: twelve
     /// evaluations a step, for tight tolerances in few steps.
@@ -506,6 +517,11 @@ pub enum Method {
         /// Largest step allowed (computer seconds); none: the record interval.
         #[serde(default, skip_serializing_if = "Option::is_none")]
         max_step: Option<f64>,
+        /// The step control's weight of the previous step's error, 0 to
+        /// 0.2 (0: the last attempt's error alone; Hairer's DOPRI5 uses
+        /// 0.04): fewer rejected steps where the step is held by stability.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        beta: f64,
     },
 }
 

@@ -562,16 +562,27 @@ fn run(cx: &mut Ctx, patch: &Patch) {
             rtol,
             atol,
             max_step,
+            beta,
         }
         | Method::Dop853 {
             rtol,
             atol,
             max_step,
+            beta,
         } => {
             positive_top(cx, "run.method.rtol", "the relative tolerance", *rtol);
             positive_top(cx, "run.method.atol", "the absolute tolerance", *atol);
             if let Some(h) = max_step {
                 positive_top(cx, "run.method.max_step", "the largest step", *h);
+            }
+            if !crate::patch::BETA_RANGE.contains(beta) {
+                cx.top(
+                    "run.method.beta",
+                    format!(
+                        "the step control's beta must be within 0 to 0.2 (0, the default: the \
+                         last attempt's error alone; Hairer's DOPRI5 uses 0.04), not {beta}"
+                    ),
+                );
             }
         }
     }

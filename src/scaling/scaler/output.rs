@@ -68,11 +68,14 @@ impl Scaler<'_> {
                 rtol,
                 atol,
                 max_step,
+                beta,
             } => (
                 Method::DormandPrince {
                     rtol: *rtol,
                     atol: atol * atol_factor,
                     max_step: max_step.map(|m| m * b),
+                    // the step control's weight: a pure number
+                    beta: *beta,
                 },
                 max_step.map(|m| (m, m * b)),
                 Some((*atol, atol * atol_factor)),
@@ -81,11 +84,14 @@ impl Scaler<'_> {
                 rtol,
                 atol,
                 max_step,
+                beta,
             } => (
                 Method::Dop853 {
                     rtol: *rtol,
                     atol: atol * atol_factor,
                     max_step: max_step.map(|m| m * b),
+                    // the step control's weight: a pure number
+                    beta: *beta,
                 },
                 max_step.map(|m| (m, m * b)),
                 Some((*atol, atol * atol_factor)),
