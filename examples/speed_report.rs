@@ -10,6 +10,7 @@
 //! cargo run --release --example speed_report -- once-direct  # one direct-model run, rtol 1e-8
 //! cargo run --release --example speed_report -- accuracy 3e-3 1e-4 dop853 0.02   # z and peaks against rtol 1e-12
 //! cargo run --release --example speed_report -- config 3e-3 1e-4 dop853 0.02 20  # that setting, timed (dp5x: 5(4) with run.exact_linear)
+//! cargo run --release --example speed_report -- config 1e-2 1e-4 dp5x 0.022 20 0.04  # the same with the step control's beta (PI; also `accuracy ... MAX_STEP BETA`)
 //! cargo run --release --example speed_report -- exact-sine 1e-2 1e-4 dop853 0.03   # the sine exact: what it would buy
 //! cargo run --release --example speed_report -- rhs          # 20 × 5001 bare right-hand sides of each
 //! cargo run --release --example speed_report -- sweep 100    # 100 copying runs on the rayon pool (`sweep 100 1e-4`: at rtol 1e-4 only)
@@ -48,9 +49,9 @@ fn main() {
         }
         "checksum" => checksum(),
         "accuracy" => {
-            // `accuracy RTOL ATOL [dp5|dop853] [MAX_STEP]`: the bundled scaled
-            // patch at these tolerances against itself at rtol 1e-12 and the
-            // direct model
+            // `accuracy RTOL ATOL [dp5|dop853|dp5x] [MAX_STEP] [BETA]`: the
+            // bundled scaled patch at these tolerances against itself at
+            // rtol 1e-12 and the direct model
             let f = |i: usize, d: f64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
             let max_step = args.get(4).and_then(|s| s.parse().ok());
             accuracy(
@@ -58,21 +59,25 @@ fn main() {
                 f(2, 1e-12),
                 args.get(3).map(String::as_str),
                 max_step,
+                f(5, 0.0),
             );
         }
         "config" => {
-            // `config RTOL ATOL dp5|dop853 [MAX_STEP] [N]`: the bundled scaled
-            // patch so set, timed: best and median of N runs
+            // `config RTOL ATOL dp5|dop853|dp5x [MAX_STEP] [N] [BETA]`: the
+            // bundled scaled patch so set, timed: best and median of N runs
             let f = |i: usize, d: f64| args.get(i).and_then(|s| s.parse().ok()).unwrap_or(d);
             let eighth = args.get(3).map(String::as_str) == Some("dop853");
-            let w = exact_if(
-                scaled_at(
-                    f(1, 1e-3),
-                    f(2, 1e-6),
-                    eighth,
-                    args.get(4).and_then(|s| s.parse().ok()),
+            let w = with_beta(
+                exact_if(
+                    scaled_at(
+                        f(1, 1e-3),
+                        f(2, 1e-6),
+                        eighth,
+                        args.get(4).and_then(|s| s.parse().ok()),
+                    ),
+                    args.get(3).map(String::as_str) == Some("dp5x"),
                 ),
-                args.get(3).map(String::as_str) == Some("dp5x"),
+                f(6, 0.0),
             );
             let s = w.run().stats;
             let t = times(num(5, 20), || w.run());
@@ -295,6 +300,20 @@ fn peers(ref_path: &str, n: usize) {
         // warns above 22.5 ms)
         exact_if(scaled_at(3e-3, 1e-5, false, Some(0.022)), true),
         exact_if(scaled_at(1e-2, 1e-5, false, Some(0.022)), true),
+        // and with a PI step control (`beta` 0.04, Hairer's DOPRI5): the
+        // stylus's mode holds the step at its stability limit, where the I
+        // controller's grow-reject cycle costs evaluations and accuracy
+        // (docs/speed.md, "Tenth round"); atol 1e-4 V keeps z at half the
+        // criterion (9.0e-6 in), rtol 3e-2 at its edge (1.9e-5 in), as
+        // the fastest peer's row is at its own
+        with_beta(
+            exact_if(scaled_at(1e-2, 1e-4, false, Some(0.022)), true),
+            0.04,
+        ),
+        with_beta(
+            exact_if(scaled_at(3e-2, 1e-4, false, Some(0.022)), true),
+            0.04,
+        ),
     ];
     for w in dop853.iter().chain(&dp5).chain(&loose) {
         let rec = w.run();
@@ -468,15 +487,18 @@ fn checksum() {
 /// 1e-12 (atol 1e-15 V, its own largest step) and against the direct model
 /// at rtol 1e-12 (the peers' criterion), and the amplifiers' peaks against
 /// the rtol-1e-12 run's: the largest difference, relative to the reference.
-fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
+fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>, beta: f64) {
     let fine = with_sine(&scaled_at(1e-12, 1e-15, false, None)).run();
     let sine = Sine::of(&fine);
     let z_fine: Vec<f64> = fine.trace("z").expect("z").problem_values().collect();
     let z_direct = direct_run(1e-12).z;
     let eighth = method == Some("dop853");
-    let rec = with_sine(&exact_if(
-        scaled_at(rtol, atol, eighth, max_step),
-        method == Some("dp5x"),
+    let rec = with_sine(&with_beta(
+        exact_if(
+            scaled_at(rtol, atol, eighth, max_step),
+            method == Some("dp5x"),
+        ),
+        beta,
     ))
     .run();
     let (sin_err, sin_end) = sine.error_of(&rec);
@@ -492,7 +514,7 @@ fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>) {
             |m, (d, n)| if d > m.0 { (d, Some(n)) } else { m },
         );
     println!(
-        "{} rtol {rtol:e} atol {atol:e} max_step {}: {} steps, {} rejected, {} evaluations; \
+        "{} rtol {rtol:e} atol {atol:e} max_step {} beta {beta}: {} steps, {} rejected, {} evaluations; \
          max|z - z(rtol 1e-12)| {:.2e} in ({} steps), max|z - z_direct| {:.2e} in; \
          peaks: largest difference {:.2e} of the reference ({}); \
          the sine SIN: largest difference {:.1} % of its amplitude, amplitude at the end {:.1} %",

@@ -402,6 +402,21 @@ pub fn scaled_at(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>) -> W
     Workload::from_patch(&name, COPYING_SCALED, w.patch)
 }
 
+/// The workload with its adaptive method's step control `beta` set (a PI
+/// controller if > 0; a fixed step is left as it is).
+pub fn with_beta(w: Workload, beta: f64) -> Workload {
+    if beta == 0.0 {
+        return w;
+    }
+    let mut patch = w.patch;
+    if let Method::DormandPrince { beta: b, .. } | Method::Dop853 { beta: b, .. } =
+        &mut patch.run.method
+    {
+        *b = beta;
+    }
+    Workload::from_patch(&format!("{}, beta {beta}", w.name), COPYING_SCALED, patch)
+}
+
 /// The workload with `run.exact_linear` set (`exact`): its sine generator
 /// integrated exactly (5(4) only).
 pub fn exact_if(w: Workload, exact: bool) -> Workload {

@@ -18,6 +18,7 @@
 //! point, at the step's end and in its continuous extension, and leaves
 //! them out of its error norm: the rest of the patch sees the exact sine.
 
+use crate::compile::imperfect::sin_cos;
 use crate::compile::{Op, Program};
 
 /// One oscillator: its two states and the constants of its solution.
@@ -30,6 +31,8 @@ struct Pair {
     m: [f64; 4],
     mu: f64,
     omega: f64,
+    /// `1/ω`.
+    inv_omega: f64,
     /// The equilibrium `x*`.
     rest: [f64; 2],
 }
@@ -188,20 +191,24 @@ impl Pair {
             m: [a[0] - mu, a[1], a[2], a[3] - mu],
             mu,
             omega,
+            inv_omega: 1.0 / omega,
             rest,
         })
     }
 
-    /// The pair's states `tau` after `(u, v)`.
+    /// The pair's states `tau` after `(u, v)`. The sine and cosine are the
+    /// polynomial [`sin_cos`] (about 1 ulp, a third of the library's
+    /// `sincos` in instructions: one per stage point, the step's end and
+    /// every point of its extension, ~40 000 in the peers' copying run).
     fn at(&self, tau: f64, u: f64, v: f64) -> (f64, f64) {
         let (y0, y1) = (u - self.rest[0], v - self.rest[1]);
-        let (s, c) = (self.omega * tau).sin_cos();
+        let (s, c) = sin_cos(self.omega * tau);
         let g = if self.mu == 0.0 {
             1.0
         } else {
             (self.mu * tau).exp()
         };
-        let k = s / self.omega;
+        let k = s * self.inv_omega;
         let m = &self.m;
         (
             self.rest[0] + g * (c * y0 + k * (m[0] * y0 + m[1] * y1)),
@@ -227,6 +234,31 @@ mod tests {
             assert!((x - 0.2 * w.sin()).abs() < 1e-15 * w.max(1.0), "{tau}: {x}");
             assert!((y - 0.4 * w.cos()).abs() < 1e-15 * w.max(1.0), "{tau}: {y}");
         }
+    }
+
+    /// The polynomial sine against the library's, densely: 20 000 times
+    /// over 50 s (`ωτ` to 10⁴, the copying run's range), and the 5(4)
+    /// stage fractions of steps up to 22 ms. Both take the sine of the same
+    /// rounded `ωτ`, so they differ only by the two sines' errors (each
+    /// about an ulp of 1, ≤ 2.2e-16, times the amplitude 0.4) and the
+    /// products' rounding (an ulp of 0.4 each, 5.6e-17): within 4e-16 V.
+    #[test]
+    fn the_polynomial_sine_is_the_closed_form_to_rounding() {
+        let p = Pair::new(0, 1, [0.0, 100.0, -400.0, 0.0], [0.0, 0.0]).expect("oscillator");
+        let fractions = crate::exec::tableau::dp::C;
+        let mut worst = 0.0f64;
+        for k in 0..20_000 {
+            let tau = k as f64 * 0.0025;
+            for c in fractions {
+                let tau = tau + c * 0.022 * (k % 7) as f64 / 6.0;
+                let (x, y) = p.at(tau, 0.0, 0.4);
+                let w = 200.0 * tau;
+                worst = worst
+                    .max((x - 0.2 * w.sin()).abs())
+                    .max((y - 0.4 * w.cos()).abs());
+            }
+        }
+        assert!(worst < 4e-16, "{worst:e}");
     }
 
     /// A damped, offset oscillator `x' = −x + 2y + 1`, `y' = −2x − y`:
