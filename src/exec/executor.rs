@@ -14,7 +14,7 @@ use super::events::{init_modes, Events};
 use super::overload::Inside;
 use super::record::{EventKind, Record, Stats};
 use super::rhs::StepEnd;
-use super::stepper::{for_method, Restart, State, Stepper};
+use super::stepper::{exact::Crest, for_method, Restart, State, Stepper};
 use super::{Control, Overloads, Resume, Rhs, RunError, RunPlan, Sample, Sampler};
 use crate::compile::Program;
 use crate::patch::{Method, Mode};
@@ -103,6 +103,9 @@ pub struct Executor<'p> {
     events: Events,
     sampler: Sampler,
     overloads: Overloads,
+    /// The amplifiers on an exactly integrated oscillator, their crests
+    /// taken in closed form ([`Executor::exact_crests`]).
+    closed: Vec<Crest>,
     clock: Clock,
     stats: Stats,
     max_steps: u64,
@@ -160,6 +163,11 @@ impl<'p> Executor<'p> {
             Method::DormandPrince { rtol, .. } | Method::Dop853 { rtol, .. } => rtol,
             Method::Rk4 { .. } => 0.0,
         };
+        let mut overloads = Overloads::new(prog.amplifiers(), rtol);
+        let closed = stepper.exact().map_or(Vec::new(), |e| e.crests_of(prog));
+        for c in &closed {
+            overloads.close(c.amp);
+        }
         Ok(Executor {
             plan,
             rhs,
@@ -170,7 +178,8 @@ impl<'p> Executor<'p> {
             end,
             events: Events::new(prog),
             sampler,
-            overloads: Overloads::new(prog.amplifiers(), rtol),
+            overloads,
+            closed,
             clock: Clock {
                 rep: 0,
                 reps,
@@ -448,6 +457,7 @@ impl<'p> Executor<'p> {
         }
         let t_end = match event {
             None => {
+                self.exact_crests(h, 1.0);
                 if self.overloads.track(&self.rhs, tn) {
                     self.crests(h, 1.0)?;
                     self.end.restore(&mut self.rhs);
@@ -475,6 +485,7 @@ impl<'p> Executor<'p> {
         self.stepper
             .interpolate(&mut self.rhs, &self.cur, theta, h, &mut self.mid.x)?;
         self.rhs.eval(te, &self.mid.x, &mut self.mid.f)?;
+        self.exact_crests(h, theta);
         if self.overloads.track(&self.rhs, te) {
             self.crests(h, theta)?;
             self.rhs.eval(te, &self.mid.x, &mut self.mid.f)?;
@@ -500,6 +511,22 @@ impl<'p> Executor<'p> {
             h,
         };
         self.overloads.crests(&mut inside, hi)
+    }
+
+    /// The crests of the exact oscillators' amplifiers in the step of
+    /// length `h` just taken, up to its fraction `hi`, from their closed
+    /// form: no evaluation (in OP only: elsewhere the oscillators stand).
+    fn exact_crests(&mut self, h: f64, hi: f64) {
+        if self.closed.is_empty() || !self.rhs.operate {
+            return;
+        }
+        let Some(e) = self.stepper.exact() else {
+            return;
+        };
+        let (rhs, overloads) = (&self.rhs, &mut self.overloads);
+        e.crests(&self.closed, &self.cur.x, hi * h, |amp, v, tau| {
+            overloads.offer(rhs, amp, v, rhs.t + tau);
+        });
     }
 
     /// At the time a delayed comparator switch is due: switch there.

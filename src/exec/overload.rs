@@ -101,6 +101,10 @@ pub struct Overloads {
     /// point every amplifier's output (`probe_values[k * n + i]`).
     probe_theta: Vec<f64>,
     probe_values: Vec<f64>,
+    /// The amplifiers whose crests the executor takes in closed form
+    /// ([`Overloads::offer`]: an exactly integrated oscillator's outputs),
+    /// never flagged.
+    closed: Vec<bool>,
 }
 
 /// Whether the amplifier on `slot` is overloaded in the last evaluation
@@ -244,6 +248,7 @@ impl Overloads {
             times: [f64::NEG_INFINITY; 3],
             probe_theta: Vec::with_capacity(MAX_PROBES + 2),
             probe_values: Vec::with_capacity((MAX_PROBES + 2) * n),
+            closed: vec![false; n],
         }
     }
 
@@ -483,6 +488,9 @@ impl Overloads {
     fn flag(&mut self, p: &Parabola) {
         let [h0, h1, h2] = &self.hist;
         for &i in &self.maybe {
+            if self.closed[i] {
+                continue;
+            }
             let hist = [h0[i], h1[i], h2[i]];
             if let Some((sign, x)) = p.crest(self.above[i], &hist, self.known[i], self.now[i]) {
                 self.flagged.push((i, sign, x));
@@ -523,6 +531,23 @@ impl Overloads {
             }
         }
         self.count_known();
+    }
+
+    /// Amplifier `i`'s crests come from [`Overloads::offer`]: none is
+    /// looked for.
+    pub fn close(&mut self, i: usize) {
+        self.closed[i] = true;
+    }
+
+    /// A crest of amplifier `i` from a closed form, `value` at `t` of the
+    /// repetition: for its peak and its first overload (an ideal machine:
+    /// beyond the reference).
+    pub fn offer(&mut self, rhs: &Rhs, i: usize, value: f64, t: f64) {
+        let t = rhs.offset + t;
+        see(&mut self.peak[i], &mut self.peak_t[i], value, t);
+        if rhs.prog.scaled() && value.abs() > rhs.prog.reference() * (1.0 + 1e-12) {
+            self.first[i].get_or_insert(t);
+        }
     }
 
     /// Take in the last evaluation, a point on the trajectory inside a

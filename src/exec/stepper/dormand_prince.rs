@@ -179,6 +179,10 @@ impl Stepper for DormandPrince {
     fn restart(&mut self, why: Restart) {
         self.adapt.restart(why);
     }
+
+    fn exact(&self) -> Option<&Exact> {
+        self.exact.as_ref()
+    }
 }
 
 /// A stage's point `xi = x + h·(row[0]·f + Σⱼ row[j]·k[j−1])`, summed left

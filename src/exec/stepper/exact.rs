@@ -46,6 +46,20 @@ pub struct Exact {
     pub mask: Vec<f64>,
 }
 
+/// An amplifier whose output is an affine function of one oscillator's
+/// states alone (the oscillator's integrators, and the summers, inverters
+/// and pots between them): `d0 + d·x`. Its crests are known in closed form
+/// ([`Exact::crests`]), so nothing needs to look for them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Crest {
+    /// The amplifier (its index in [`Program::amplifiers`]).
+    pub amp: usize,
+    /// The oscillator (an index into [`Exact`]'s pairs).
+    pair: usize,
+    d: [f64; 2],
+    d0: f64,
+}
+
 /// Each slot's value as an affine function of the states, where it is one:
 /// `coef[0..n]` on the states, `coef[n]` the constant.
 fn affine(prog: &Program) -> Vec<Option<Vec<f64>>> {
@@ -145,6 +159,69 @@ impl Exact {
         }
         let mask = (0..n).map(|k| if taken[k] { 0.0 } else { 1.0 }).collect();
         Some(Exact { pairs, mask })
+    }
+
+    /// Of `prog`'s amplifiers, those whose output is an affine function of
+    /// one oscillator's states alone (and not a constant).
+    pub fn crests_of(&self, prog: &Program) -> Vec<Crest> {
+        let n = prog.n_states();
+        let lin = affine(prog);
+        let mut out = Vec::new();
+        for (amp, &slot) in prog.amplifiers().iter().enumerate() {
+            let Some(l) = &lin[slot as usize] else {
+                continue;
+            };
+            for (pair, p) in self.pairs.iter().enumerate() {
+                let only = (0..n).all(|q| q == p.i || q == p.j || l[q] == 0.0);
+                let d = [l[p.i], l[p.j]];
+                if only && d != [0.0, 0.0] {
+                    out.push(Crest {
+                        amp,
+                        pair,
+                        d,
+                        d0: l[n],
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The crests of each of `list`'s outputs strictly inside `(0, span)`
+    /// after the states `x0`, as `see(amp, value, tau)`: the output is
+    /// `c + e^{μτ}(a cos ωτ + b sin ωτ)` (`c`, `a`, `b` from its
+    /// coefficients, the oscillator's rest point and `x0`), whose extremes
+    /// lie where `(μa + ωb) cos ωτ + (μb − ωa) sin ωτ = 0`: every `π/ω`
+    /// from the angle of that sum.
+    pub fn crests(
+        &self,
+        list: &[Crest],
+        x0: &[f64],
+        span: f64,
+        mut see: impl FnMut(usize, f64, f64),
+    ) {
+        use std::f64::consts::PI;
+        for c in list {
+            let p = &self.pairs[c.pair];
+            let (y0, y1) = (x0[p.i] - p.rest[0], x0[p.j] - p.rest[1]);
+            let m = &p.m;
+            let a = c.d[0] * y0 + c.d[1] * y1;
+            let b =
+                (c.d[0] * (m[0] * y0 + m[1] * y1) + c.d[1] * (m[2] * y0 + m[3] * y1)) * p.inv_omega;
+            let base = c.d0 + c.d[0] * p.rest[0] + c.d[1] * p.rest[1];
+            let phase = (p.mu * a + p.omega * b).atan2(p.omega * a - p.mu * b);
+            let end = p.omega * span;
+            let mut w = phase.rem_euclid(PI);
+            while w < end {
+                let tau = w * p.inv_omega;
+                if tau > 0.0 {
+                    let (s, co) = sin_cos(w);
+                    let g = if p.mu == 0.0 { 1.0 } else { (p.mu * tau).exp() };
+                    see(c.amp, base + g * (a * co + b * s), tau);
+                }
+                w += PI;
+            }
+        }
     }
 
     /// Whether state `k` is an exactly integrated oscillator's.
@@ -259,6 +336,66 @@ mod tests {
             }
         }
         assert!(worst < 4e-16, "{worst:e}");
+    }
+
+    /// The crests in closed form against a dense scan of the solution
+    /// itself: an output `0.3 + 2x − y` of the damped, offset oscillator
+    /// below, over spans holding none, one and several extremes. Each
+    /// crest found is a local extreme of the scan (within 1e-12 of its
+    /// largest neighbour, the scan's spacing 1e-4 putting a sampled
+    /// neighbour within ω²·(1e-4)²/2·|amplitude| ≈ 1e-8 below it) and
+    /// every interior extreme of the scan has a crest within 1e-4 of it.
+    #[test]
+    fn the_crests_are_the_extremes_of_the_solution() {
+        let (a, b) = ([-0.1, 2.0, -2.0, -0.1], [1.0, 0.0]);
+        let p = Pair::new(0, 1, a, b).expect("oscillator");
+        let e = Exact {
+            pairs: vec![p.clone()],
+            mask: vec![0.0, 0.0],
+        };
+        let c = Crest {
+            amp: 0,
+            pair: 0,
+            d: [2.0, -1.0],
+            d0: 0.3,
+        };
+        let out = |tau: f64| {
+            let (x, y) = p.at(tau, 1.5, -0.5);
+            0.3 + 2.0 * x - y
+        };
+        for span in [0.5, 2.0, 9.0] {
+            let mut found = Vec::new();
+            e.crests(std::slice::from_ref(&c), &[1.5, -0.5], span, |_, v, tau| {
+                found.push((tau, v))
+            });
+            for &(tau, v) in &found {
+                assert!(tau > 0.0 && tau < span);
+                assert!((v - out(tau)).abs() < 1e-12, "{tau}: {v} {}", out(tau));
+                let (l, r) = (out(tau - 1e-4), out(tau + 1e-4));
+                let extreme = (v >= l.max(r) - 1e-12) || (v <= l.min(r) + 1e-12);
+                assert!(extreme, "{tau}: {l} {v} {r}");
+            }
+            let d = 1e-4;
+            let k_end = (span / d) as usize;
+            for k in 1..k_end {
+                let (l, m, r) = (
+                    out((k - 1) as f64 * d),
+                    out(k as f64 * d),
+                    out((k + 1) as f64 * d),
+                );
+                if (m > l && m > r) || (m < l && m < r) {
+                    let tau = k as f64 * d;
+                    assert!(
+                        found.iter().any(|f| (f.0 - tau).abs() <= d),
+                        "span {span}: the extreme at {tau} is missing from {found:?}"
+                    );
+                }
+            }
+            // one extreme every π/ω = 1.57
+            if span > 5.0 {
+                assert!(found.len() >= 5, "{found:?}");
+            }
+        }
     }
 
     /// A damped, offset oscillator `x' = −x + 2y + 1`, `y' = −2x − y`:

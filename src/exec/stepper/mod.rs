@@ -101,6 +101,11 @@ pub trait Stepper: std::fmt::Debug {
 
     /// Forget what past steps taught (see [`Restart`]).
     fn restart(&mut self, why: Restart);
+
+    /// The oscillators the method integrates exactly (`run.exact_linear`).
+    fn exact(&self) -> Option<&Exact> {
+        None
+    }
 }
 
 /// The stepper of the run settings `s` for `prog`.
