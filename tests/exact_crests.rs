@@ -30,7 +30,13 @@ fn the_sine_generators_peaks_are_its_amplitudes_without_a_look() {
     );
     p.run.exact_linear = true;
     let r = run(&p);
-    for (id, amplitude) in [("S", 0.2), ("CS", 0.4), ("NS", 2.0), ("NCS", 4.0), ("SIN", 8.0)] {
+    for (id, amplitude) in [
+        ("S", 0.2),
+        ("CS", 0.4),
+        ("NS", 2.0),
+        ("NCS", 4.0),
+        ("SIN", 8.0),
+    ] {
         let peak = r
             .peaks
             .iter()

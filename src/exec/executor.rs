@@ -525,7 +525,9 @@ impl<'p> Executor<'p> {
         };
         let (rhs, overloads) = (&self.rhs, &mut self.overloads);
         e.crests(&self.closed, &self.cur.x, hi * h, |amp, v, tau| {
-            overloads.offer(rhs, amp, v, rhs.t + tau);
+            if overloads.tops(amp, v) {
+                overloads.offer(rhs, amp, v, rhs.t + tau());
+            }
         });
     }
 

@@ -539,6 +539,13 @@ impl Overloads {
         self.closed[i] = true;
     }
 
+    /// Whether `value` would top amplifier `i`'s peak (a crest that does
+    /// not is no first overload either: a peak beyond the reference was
+    /// one when it was taken).
+    pub fn tops(&self, i: usize, value: f64) -> bool {
+        value.abs() > self.peak[i]
+    }
+
     /// A crest of amplifier `i` from a closed form, `value` at `t` of the
     /// repetition: for its peak and its first overload (an ideal machine:
     /// beyond the reference).

@@ -188,19 +188,27 @@ impl Exact {
     }
 
     /// The crests of each of `list`'s outputs strictly inside `(0, span)`
-    /// after the states `x0`, as `see(amp, value, tau)`: the output is
-    /// `c + e^{μτ}(a cos ωτ + b sin ωτ)` (`c`, `a`, `b` from its
-    /// coefficients, the oscillator's rest point and `x0`), whose extremes
-    /// lie where `(μa + ωb) cos ωτ + (μb − ωa) sin ωτ = 0`: every `π/ω`
-    /// from the angle of that sum.
+    /// after the states `x0`, as `see(amp, value, tau)` with the crest's
+    /// time `tau` computed only if `see` asks for it (a crest that tops no
+    /// peak needs none). The output is `c + e^{μτ}(a cos ωτ + b sin ωτ)`
+    /// (`c`, `a`, `b` from its coefficients, the oscillator's rest point
+    /// and `x0`). Undamped (`μ = 0`, a sine generator) its crests are
+    /// `c ± √(a² + b²)` at the angles of `±(a, b)`, inside the span if
+    /// that angle is inside the arc `ωτ ∈ (0, ω·span)`: a cross product
+    /// per end, no arctangent; each is given once, at its first time (a
+    /// span longer than a period repeats it, the same value). Otherwise its extremes lie where
+    /// `(μa + ωb) cos ωτ + (μb − ωa) sin ωτ = 0`, every `π/ω` from the
+    /// angle of that sum.
     pub fn crests(
         &self,
         list: &[Crest],
         x0: &[f64],
         span: f64,
-        mut see: impl FnMut(usize, f64, f64),
+        mut see: impl FnMut(usize, f64, &dyn Fn() -> f64),
     ) {
-        use std::f64::consts::PI;
+        use std::f64::consts::{PI, TAU};
+        // the arc's end, per oscillator: once while the list stays on one
+        let mut arc = (usize::MAX, 0.0, 0.0);
         for c in list {
             let p = &self.pairs[c.pair];
             let (y0, y1) = (x0[p.i] - p.rest[0], x0[p.j] - p.rest[1]);
@@ -209,15 +217,32 @@ impl Exact {
             let b =
                 (c.d[0] * (m[0] * y0 + m[1] * y1) + c.d[1] * (m[2] * y0 + m[3] * y1)) * p.inv_omega;
             let base = c.d0 + c.d[0] * p.rest[0] + c.d[1] * p.rest[1];
-            let phase = (p.mu * a + p.omega * b).atan2(p.omega * a - p.mu * b);
             let end = p.omega * span;
+            if p.mu == 0.0 {
+                // (no overflow or underflow to guard against: volts)
+                let r = (a * a + b * b).sqrt();
+                if arc.0 != c.pair {
+                    let (se, ce) = sin_cos(end);
+                    arc = (c.pair, se, ce);
+                }
+                let (se, ce) = (arc.1, arc.2);
+                for sign in [1.0, -1.0] {
+                    let (u, v) = (sign * a, sign * b);
+                    if in_arc(u, v, end, se, ce) {
+                        let tau = || v.atan2(u).rem_euclid(TAU) * p.inv_omega;
+                        see(c.amp, base + sign * r, &tau);
+                    }
+                }
+                continue;
+            }
+            let phase = (p.mu * a + p.omega * b).atan2(p.omega * a - p.mu * b);
             let mut w = phase.rem_euclid(PI);
             while w < end {
                 let tau = w * p.inv_omega;
                 if tau > 0.0 {
                     let (s, co) = sin_cos(w);
-                    let g = if p.mu == 0.0 { 1.0 } else { (p.mu * tau).exp() };
-                    see(c.amp, base + g * (a * co + b * s), tau);
+                    let g = (p.mu * tau).exp();
+                    see(c.amp, base + g * (a * co + b * s), &|| tau);
                 }
                 w += PI;
             }
@@ -241,6 +266,22 @@ impl Exact {
             out[p.i] = a;
             out[p.j] = b;
         }
+    }
+}
+
+/// Whether the angle of `(u, v)` (not both 0) lies in the arc `(0, end)`,
+/// with `(se, ce)` the sine and cosine of `end`: for an arc up to `π`, the
+/// vector is left of the arc's start and right of its end; for a longer
+/// one, it is not in the rest of the circle (an arc shorter than `π`).
+fn in_arc(u: f64, v: f64, end: f64, se: f64, ce: f64) -> bool {
+    if end >= std::f64::consts::TAU {
+        return u != 0.0 || v != 0.0;
+    }
+    let before_end = u * se - v * ce > 0.0;
+    if end <= std::f64::consts::PI {
+        v > 0.0 && before_end
+    } else {
+        v > 0.0 || before_end
     }
 }
 
@@ -339,61 +380,77 @@ mod tests {
     }
 
     /// The crests in closed form against a dense scan of the solution
-    /// itself: an output `0.3 + 2x − y` of the damped, offset oscillator
-    /// below, over spans holding none, one and several extremes. Each
-    /// crest found is a local extreme of the scan (within 1e-12 of its
-    /// largest neighbour, the scan's spacing 1e-4 putting a sampled
-    /// neighbour within ω²·(1e-4)²/2·|amplitude| ≈ 1e-8 below it) and
-    /// every interior extreme of the scan has a crest within 1e-4 of it.
+    /// itself: an output `0.3 + 2x − y` of an offset oscillator, damped
+    /// (`μ` = −0.1) and not, over spans holding none, one and several
+    /// extremes (and arcs either side of `π`). Each crest found is a local
+    /// extreme of the scan (its value the solution's to 1e-12, and not
+    /// below its neighbours 1e-4 away: a sampled neighbour of a crest is
+    /// within `ω²·(1e-4)²/2·|amplitude|` ≈ 1e-8 of it, so the test allows
+    /// 1e-12), and every interior extreme of the scan has a crest within
+    /// 1e-4 of it.
     #[test]
     fn the_crests_are_the_extremes_of_the_solution() {
-        let (a, b) = ([-0.1, 2.0, -2.0, -0.1], [1.0, 0.0]);
-        let p = Pair::new(0, 1, a, b).expect("oscillator");
-        let e = Exact {
-            pairs: vec![p.clone()],
-            mask: vec![0.0, 0.0],
-        };
-        let c = Crest {
-            amp: 0,
-            pair: 0,
-            d: [2.0, -1.0],
-            d0: 0.3,
-        };
-        let out = |tau: f64| {
-            let (x, y) = p.at(tau, 1.5, -0.5);
-            0.3 + 2.0 * x - y
-        };
-        for span in [0.5, 2.0, 9.0] {
-            let mut found = Vec::new();
-            e.crests(std::slice::from_ref(&c), &[1.5, -0.5], span, |_, v, tau| {
-                found.push((tau, v))
-            });
-            for &(tau, v) in &found {
-                assert!(tau > 0.0 && tau < span);
-                assert!((v - out(tau)).abs() < 1e-12, "{tau}: {v} {}", out(tau));
-                let (l, r) = (out(tau - 1e-4), out(tau + 1e-4));
-                let extreme = (v >= l.max(r) - 1e-12) || (v <= l.min(r) + 1e-12);
-                assert!(extreme, "{tau}: {l} {v} {r}");
-            }
-            let d = 1e-4;
-            let k_end = (span / d) as usize;
-            for k in 1..k_end {
-                let (l, m, r) = (
-                    out((k - 1) as f64 * d),
-                    out(k as f64 * d),
-                    out((k + 1) as f64 * d),
-                );
-                if (m > l && m > r) || (m < l && m < r) {
-                    let tau = k as f64 * d;
-                    assert!(
-                        found.iter().any(|f| (f.0 - tau).abs() <= d),
-                        "span {span}: the extreme at {tau} is missing from {found:?}"
-                    );
+        for mu in [-0.1, 0.0] {
+            let (a, b) = ([mu, 2.0, -2.0, mu], [1.0, 0.0]);
+            let p = Pair::new(0, 1, a, b).expect("oscillator");
+            let e = Exact {
+                pairs: vec![p.clone()],
+                mask: vec![0.0, 0.0],
+            };
+            let c = Crest {
+                amp: 0,
+                pair: 0,
+                d: [2.0, -1.0],
+                d0: 0.3,
+            };
+            let out = |tau: f64| {
+                let (x, y) = p.at(tau, 1.5, -0.5);
+                0.3 + 2.0 * x - y
+            };
+            for span in [0.3, 0.5, 1.2, 2.0, 2.9, 9.0] {
+                let mut found = Vec::new();
+                e.crests(std::slice::from_ref(&c), &[1.5, -0.5], span, |_, v, tau| {
+                    found.push((tau(), v))
+                });
+                for &(tau, v) in &found {
+                    assert!(tau > 0.0 && tau < span, "{mu} {span}: {tau}");
+                    assert!((v - out(tau)).abs() < 1e-12, "{tau}: {v} {}", out(tau));
+                    let (l, r) = (out(tau - 1e-4), out(tau + 1e-4));
+                    let extreme = (v >= l.max(r) - 1e-12) || (v <= l.min(r) + 1e-12);
+                    assert!(extreme, "{mu} {tau}: {l} {v} {r}");
                 }
-            }
-            // one extreme every π/ω = 1.57
-            if span > 5.0 {
-                assert!(found.len() >= 5, "{found:?}");
+                let d = 1e-4;
+                for k in 1..(span / d) as usize {
+                    let (l, m, r) = (
+                        out((k - 1) as f64 * d),
+                        out(k as f64 * d),
+                        out((k + 1) as f64 * d),
+                    );
+                    if (m > l && m > r) || (m < l && m < r) {
+                        let tau = k as f64 * d;
+                        // undamped, a crest comes once a span: every
+                        // later one a period on is the same
+                        let near = |f: &(f64, f64)| {
+                            if mu == 0.0 {
+                                // the period π
+                                let off = (tau - f.0).rem_euclid(std::f64::consts::PI);
+                                off <= d || std::f64::consts::PI - off <= d
+                            } else {
+                                (tau - f.0).abs() <= d
+                            }
+                        };
+                        assert!(
+                            found.iter().any(near),
+                            "μ {mu}, span {span}: the extreme at {tau} is missing from {found:?}"
+                        );
+                    }
+                }
+                // one extreme every π/ω = 1.57 (undamped: each of the
+                // two once)
+                if span > 5.0 {
+                    let least = if mu == 0.0 { 2 } else { 5 };
+                    assert!(found.len() >= least, "{found:?}");
+                }
             }
         }
     }
