@@ -16,11 +16,12 @@
 //!   (110 652 steps, 730 335 evaluations for the scaled patch).
 //! - `copying/patch_exact_linear`: the scaled patch under 5(4) at rtol 1e-2,
 //!   atol 1e-5 V, `max_step` 22 ms with `run.exact_linear` (its sine
-//!   generator integrated exactly): the fastest configuration that keeps
-//!   both `z` and the sine (4 015 steps, 40 298 evaluations);
-//! - `copying/patch_exact_linear_pi`: the same at atol 1e-4 V with the PI
-//!   step control (`beta` 0.04): 3 036 steps, 267 rejected, 28 750
-//!   evaluations, `z` within 9.0e-6 in;
+//!   generator integrated exactly): the ninth round's fastest configuration
+//!   that keeps both `z` and the sine (4 011 steps, 35 351 evaluations
+//!   with the oscillators' crests in closed form);
+//! - `copying/patch_exact_linear_pi`: the same at atol 1e-3 V with the PI
+//!   step control (`beta` 0.04), the tenth round's fastest: 2 424 steps,
+//!   87 rejected, 20 565 evaluations, `z` within 1.3e-5 in;
 //! - `copying/direct_rtol_1e-8`, `copying/direct_rtol_1e-10`: the same
 //!   physics in `src/copying/direct.rs` (hand-written right-hand side, its
 //!   own Dormand–Prince with a different error norm): 19 913 and 49 454 steps;
@@ -70,9 +71,10 @@ fn runs(c: &mut Criterion) {
     let wx = exact_if(scaled_at(1e-2, 1e-5, false, Some(0.022)), true);
     g.throughput(Throughput::Elements(wx.run().stats.rhs_evals));
     g.bench_function("patch_exact_linear", |b| b.iter(|| wx.run()));
-    // the same with a PI step control at atol 1e-4 V ("Tenth round")
+    // the same with a PI step control at atol 1e-3 V, the fastest found
+    // that keeps z and the sine (docs/speed.md, "Tenth round")
     let wpi = with_beta(
-        exact_if(scaled_at(1e-2, 1e-4, false, Some(0.022)), true),
+        exact_if(scaled_at(1e-2, 1e-3, false, Some(0.022)), true),
         0.04,
     );
     g.throughput(Throughput::Elements(wpi.run().stats.rhs_evals));

@@ -305,13 +305,20 @@ fn peers(ref_path: &str, n: usize) {
         // controller's grow-reject cycle costs evaluations and accuracy
         // (docs/speed.md, "Tenth round"); atol 1e-4 V keeps z at half the
         // criterion (9.0e-6 in), rtol 3e-2 at its edge (1.9e-5 in), as
-        // the fastest peer's row is at its own
+        // the fastest peer's row is at its own; atol 1e-3 V, the fastest
+        // found that keeps z with a margin (1.3e-5 in; 5e-4 to 1.5e-3 V
+        // keep 1.2–1.4e-5, 2e-3 V misses, and so does 1e-3 V without the
+        // PI control: 2.3e-5), its steps mostly at max_step
         with_beta(
             exact_if(scaled_at(1e-2, 1e-4, false, Some(0.022)), true),
             0.04,
         ),
         with_beta(
             exact_if(scaled_at(3e-2, 1e-4, false, Some(0.022)), true),
+            0.04,
+        ),
+        with_beta(
+            exact_if(scaled_at(1e-2, 1e-3, false, Some(0.022)), true),
             0.04,
         ),
     ];
