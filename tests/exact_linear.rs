@@ -5,7 +5,7 @@
 //! changes or the run says why.
 
 mod common;
-use anacomp::patch::{Method, Trace};
+use anacomp::patch::Method;
 use common::*;
 
 /// The bundled sine generator (`y = 8 sin t` V, `−8 cos t` V) under 5(4) at
@@ -186,21 +186,9 @@ fn the_copying_patch_keeps_its_sine_at_long_steps() {
             beta: 0.0,
         },
     );
-    p.record.push(Trace {
-        label: "sin".into(),
-        signal: "SIN".into(),
-        unit: String::new(),
-        factor: 1.0,
-    });
     p.run.exact_linear = true;
-    let r = run(&p);
-    let sin = &r.trace("sin").expect("sin").values;
-    let err = r
-        .times
-        .iter()
-        .zip(sin)
-        .map(|(&t, s)| (s - 8.0 * (200.0 * t).sin()).abs())
-        .fold(0.0, f64::max);
+    let r = run(&with_sin(p));
+    let err = sin_error(&r);
     assert!(err < 3e-8, "SIN off by {err:e} V");
     let dz = max_diff(&values(&r, "z"), &values(&bundled, "z"));
     assert!(dz < 2e-5, "z off by {dz:e} in");

@@ -5,7 +5,7 @@
 //! checked and edited as a field of the method.
 
 mod common;
-use anacomp::patch::{Method, Trace};
+use anacomp::patch::Method;
 use common::*;
 
 /// The scaled copying patch as the peers' row runs it: 5(4) at `rtol`,
@@ -22,13 +22,7 @@ fn peers_run(rtol: f64, atol: f64, beta: f64) -> anacomp::patch::Patch {
         },
     );
     p.run.exact_linear = true;
-    p.record.push(Trace {
-        label: "sin".into(),
-        signal: "SIN".into(),
-        unit: String::new(),
-        factor: 1.0,
-    });
-    p
+    with_sin(p)
 }
 
 /// At rtol 1e-2 and atol 1e-4 V the I controller (`beta` 0) rejects one
@@ -58,13 +52,7 @@ fn a_pi_controller_rejects_fewer_steps_on_the_peers_run() {
         let dz = max_diff(&values(r, "z"), &values(&bundled, "z"));
         assert!(dz < 2e-5, "z off by {dz:e} in: {:?}", r.stats);
         assert_eq!(r.stats.events, bundled.stats.events, "{:?}", r.stats);
-        let sin = &r.trace("sin").expect("sin").values;
-        let err = r
-            .times
-            .iter()
-            .zip(sin)
-            .map(|(&t, s)| (s - 8.0 * (200.0 * t).sin()).abs())
-            .fold(0.0, f64::max);
+        let err = sin_error(r);
         assert!(err < 3e-8, "SIN off by {err:e} V");
     }
 }

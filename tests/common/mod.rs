@@ -50,6 +50,29 @@ pub fn values(r: &Record, label: &str) -> Vec<f64> {
         .collect()
 }
 
+/// The patch with its signal `SIN` (the scaled copying patch's sine
+/// generator) recorded too, as the trace `sin`.
+pub fn with_sin(mut p: Patch) -> Patch {
+    p.record.push(anacomp::patch::Trace {
+        label: "sin".into(),
+        signal: "SIN".into(),
+        unit: String::new(),
+        factor: 1.0,
+    });
+    p
+}
+
+/// Largest |SIN − 8 sin 200t| (V) over a record of [`with_sin`]: the
+/// scaled copying patch's sine generator against its closed form.
+pub fn sin_error(r: &Record) -> f64 {
+    let sin = &r.trace("sin").expect("sin").values;
+    r.times
+        .iter()
+        .zip(sin)
+        .map(|(&t, s)| (s - 8.0 * (200.0 * t).sin()).abs())
+        .fold(0.0, f64::max)
+}
+
 /// Largest |a − b| of two equally long series.
 pub fn max_diff(a: &[f64], b: &[f64]) -> f64 {
     assert_eq!(a.len(), b.len());
