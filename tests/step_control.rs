@@ -26,12 +26,12 @@ fn peers_run(rtol: f64, atol: f64, beta: f64) -> anacomp::patch::Patch {
 }
 
 /// At rtol 1e-2 and atol 1e-4 V the I controller (`beta` 0) rejects one
-/// attempt in seven (455 of 3 425): the error estimate of the stylus's
+/// attempt in eight (451 of 3 421): the error estimate of the stylus's
 /// velocity `THD`, the largest term at 971 of 980 rejections at atol
 /// 1e-5, jumps tenfold between neighbouring step sizes near its stability
 /// limit, so the controller grows, is rejected, shrinks, grows again.
-/// With Hairer's `beta` 0.04 it rejects 256: fewer than 0.7 of them, in
-/// fewer evaluations (28 588 against 30 426), with the same switches and
+/// With Hairer's `beta` 0.04 it rejects 267: fewer than 0.7 of them, in
+/// fewer evaluations (25 325 against 26 053), with the same switches and
 /// `z` within the peers' 2·10⁻⁵ in of the bundled run (measured 9.0·10⁻⁶
 /// in against the direct model, 1.29·10⁻⁵ without; the bundled run is
 /// 8.2·10⁻⁷ in from it), the sine exact to 3e-8 V (as
@@ -55,6 +55,25 @@ fn a_pi_controller_rejects_fewer_steps_on_the_peers_run() {
         let err = sin_error(r);
         assert!(err < 3e-8, "SIN off by {err:e} V");
     }
+}
+
+/// The peers' fastest row (docs/speed.md, "Tenth round"): atol 1e-3 V
+/// with `beta` 0.04, its steps mostly at `max_step` (2 424 steps, 87
+/// rejected, 20 565 evaluations), keeps `z` within the peers' 2·10⁻⁵ in
+/// of the bundled run (measured 1.28·10⁻⁵ in against the direct model;
+/// the bundled run is 8.2·10⁻⁷ in from it), the 20 switches and the sine
+/// exact. Without the PI control the same tolerances miss (2.31·10⁻⁵ in
+/// from the bundled run): the test fails with `beta` 0.
+#[test]
+fn the_peers_fastest_row_keeps_z_and_the_sine() {
+    let bundled = run(&load("copying_scaled.ron"));
+    let fast = run(&peers_run(1e-2, 1e-3, 0.04));
+    let dz = max_diff(&values(&fast, "z"), &values(&bundled, "z"));
+    assert!(dz < 2e-5, "z off by {dz:e} in: {:?}", fast.stats);
+    assert_eq!(fast.stats.events, bundled.stats.events, "{:?}", fast.stats);
+    let err = sin_error(&fast);
+    assert!(err < 3e-8, "SIN off by {err:e} V");
+    assert!(fast.stats.rhs_evals < 22_000, "{:?}", fast.stats);
 }
 
 /// `beta` 0 is the controller as it was: the bundled copying patch with
