@@ -18,6 +18,7 @@
 //! point, at the step's end and in its continuous extension, and leaves
 //! them out of its error norm: the rest of the patch sees the exact sine.
 
+use crate::compile::imperfect::sin_cos;
 use crate::compile::{Op, Program};
 
 /// One oscillator: its two states and the constants of its solution.
@@ -30,6 +31,8 @@ struct Pair {
     m: [f64; 4],
     mu: f64,
     omega: f64,
+    /// `1/ω`.
+    inv_omega: f64,
     /// The equilibrium `x*`.
     rest: [f64; 2],
 }
@@ -41,6 +44,20 @@ pub struct Exact {
     /// Per state: 0 for an oscillator's, 1 for every other (the error
     /// norm's factor).
     pub mask: Vec<f64>,
+}
+
+/// An amplifier whose output is an affine function of one oscillator's
+/// states alone (the oscillator's integrators, and the summers, inverters
+/// and pots between them): `d0 + d·x`. Its crests are known in closed form
+/// ([`Exact::crests`]), so nothing needs to look for them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Crest {
+    /// The amplifier (its index in [`Program::amplifiers`]).
+    pub amp: usize,
+    /// The oscillator (an index into [`Exact`]'s pairs).
+    pair: usize,
+    d: [f64; 2],
+    d0: f64,
 }
 
 /// Each slot's value as an affine function of the states, where it is one:
@@ -144,6 +161,94 @@ impl Exact {
         Some(Exact { pairs, mask })
     }
 
+    /// Of `prog`'s amplifiers, those whose output is an affine function of
+    /// one oscillator's states alone (and not a constant).
+    pub fn crests_of(&self, prog: &Program) -> Vec<Crest> {
+        let n = prog.n_states();
+        let lin = affine(prog);
+        let mut out = Vec::new();
+        for (amp, &slot) in prog.amplifiers().iter().enumerate() {
+            let Some(l) = &lin[slot as usize] else {
+                continue;
+            };
+            for (pair, p) in self.pairs.iter().enumerate() {
+                let only = (0..n).all(|q| q == p.i || q == p.j || l[q] == 0.0);
+                let d = [l[p.i], l[p.j]];
+                if only && d != [0.0, 0.0] {
+                    out.push(Crest {
+                        amp,
+                        pair,
+                        d,
+                        d0: l[n],
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The crests of each of `list`'s outputs strictly inside `(0, span)`
+    /// after the states `x0`, as `see(amp, value, tau)` with the crest's
+    /// time `tau` computed only if `see` asks for it (a crest that tops no
+    /// peak needs none). The output is `c + e^{μτ}(a cos ωτ + b sin ωτ)`
+    /// (`c`, `a`, `b` from its coefficients, the oscillator's rest point
+    /// and `x0`). Undamped (`μ = 0`, a sine generator) its crests are
+    /// `c ± √(a² + b²)` at the angles of `±(a, b)`, inside the span if
+    /// that angle is inside the arc `ωτ ∈ (0, ω·span)`: a cross product
+    /// per end, no arctangent; each is given once, at its first time (a
+    /// span longer than a period repeats it, the same value). Otherwise its extremes lie where
+    /// `(μa + ωb) cos ωτ + (μb − ωa) sin ωτ = 0`, every `π/ω` from the
+    /// angle of that sum.
+    pub fn crests(
+        &self,
+        list: &[Crest],
+        x0: &[f64],
+        span: f64,
+        mut see: impl FnMut(usize, f64, &dyn Fn() -> f64),
+    ) {
+        use std::f64::consts::{PI, TAU};
+        // the arc's end, per oscillator: once while the list stays on one
+        let mut arc = (usize::MAX, 0.0, 0.0);
+        for c in list {
+            let p = &self.pairs[c.pair];
+            let (y0, y1) = (x0[p.i] - p.rest[0], x0[p.j] - p.rest[1]);
+            let m = &p.m;
+            let a = c.d[0] * y0 + c.d[1] * y1;
+            let b =
+                (c.d[0] * (m[0] * y0 + m[1] * y1) + c.d[1] * (m[2] * y0 + m[3] * y1)) * p.inv_omega;
+            let base = c.d0 + c.d[0] * p.rest[0] + c.d[1] * p.rest[1];
+            let end = p.omega * span;
+            if p.mu == 0.0 {
+                // (no overflow or underflow to guard against: volts)
+                let r = (a * a + b * b).sqrt();
+                if arc.0 != c.pair {
+                    let (se, ce) = sin_cos(end);
+                    arc = (c.pair, se, ce);
+                }
+                let (se, ce) = (arc.1, arc.2);
+                for sign in [1.0, -1.0] {
+                    let (u, v) = (sign * a, sign * b);
+                    if in_arc(u, v, end, se, ce) {
+                        let tau = || v.atan2(u).rem_euclid(TAU) * p.inv_omega;
+                        see(c.amp, base + sign * r, &tau);
+                    }
+                }
+                continue;
+            }
+            let phase = (p.mu * a + p.omega * b).atan2(p.omega * a - p.mu * b);
+            let mut w = phase.rem_euclid(PI);
+            while w < end {
+                let tau = w * p.inv_omega;
+                if tau > 0.0 {
+                    let (s, co) = sin_cos(w);
+                    let g = (p.mu * tau).exp();
+                    see(c.amp, base + g * (a * co + b * s), &|| tau);
+                }
+                w += PI;
+            }
+        }
+    }
+
     /// Whether state `k` is an exactly integrated oscillator's.
     pub fn is_exact(&self, k: usize) -> bool {
         self.mask[k] == 0.0
@@ -161,6 +266,22 @@ impl Exact {
             out[p.i] = a;
             out[p.j] = b;
         }
+    }
+}
+
+/// Whether the angle of `(u, v)` (not both 0) lies in the arc `(0, end)`,
+/// with `(se, ce)` the sine and cosine of `end`: for an arc up to `π`, the
+/// vector is left of the arc's start and right of its end; for a longer
+/// one, it is not in the rest of the circle (an arc shorter than `π`).
+fn in_arc(u: f64, v: f64, end: f64, se: f64, ce: f64) -> bool {
+    if end >= std::f64::consts::TAU {
+        return u != 0.0 || v != 0.0;
+    }
+    let before_end = u * se - v * ce > 0.0;
+    if end <= std::f64::consts::PI {
+        v > 0.0 && before_end
+    } else {
+        v > 0.0 || before_end
     }
 }
 
@@ -188,20 +309,24 @@ impl Pair {
             m: [a[0] - mu, a[1], a[2], a[3] - mu],
             mu,
             omega,
+            inv_omega: 1.0 / omega,
             rest,
         })
     }
 
-    /// The pair's states `tau` after `(u, v)`.
+    /// The pair's states `tau` after `(u, v)`. The sine and cosine are the
+    /// polynomial [`sin_cos`] (about 1 ulp, a third of the library's
+    /// `sincos` in instructions: one per stage point, the step's end and
+    /// every point of its extension, ~40 000 in the peers' copying run).
     fn at(&self, tau: f64, u: f64, v: f64) -> (f64, f64) {
         let (y0, y1) = (u - self.rest[0], v - self.rest[1]);
-        let (s, c) = (self.omega * tau).sin_cos();
+        let (s, c) = sin_cos(self.omega * tau);
         let g = if self.mu == 0.0 {
             1.0
         } else {
             (self.mu * tau).exp()
         };
-        let k = s / self.omega;
+        let k = s * self.inv_omega;
         let m = &self.m;
         (
             self.rest[0] + g * (c * y0 + k * (m[0] * y0 + m[1] * y1)),
@@ -226,6 +351,107 @@ mod tests {
             let w = 200.0 * tau;
             assert!((x - 0.2 * w.sin()).abs() < 1e-15 * w.max(1.0), "{tau}: {x}");
             assert!((y - 0.4 * w.cos()).abs() < 1e-15 * w.max(1.0), "{tau}: {y}");
+        }
+    }
+
+    /// The polynomial sine against the library's, densely: 20 000 times
+    /// over 50 s (`ωτ` to 10⁴, the copying run's range), and the 5(4)
+    /// stage fractions of steps up to 22 ms. Both take the sine of the same
+    /// rounded `ωτ`, so they differ only by the two sines' errors (each
+    /// about an ulp of 1, ≤ 2.2e-16, times the amplitude 0.4) and the
+    /// products' rounding (an ulp of 0.4 each, 5.6e-17): within 4e-16 V.
+    #[test]
+    fn the_polynomial_sine_is_the_closed_form_to_rounding() {
+        let p = Pair::new(0, 1, [0.0, 100.0, -400.0, 0.0], [0.0, 0.0]).expect("oscillator");
+        let fractions = crate::exec::tableau::dp::C;
+        let mut worst = 0.0f64;
+        for k in 0..20_000 {
+            let tau = k as f64 * 0.0025;
+            for c in fractions {
+                let tau = tau + c * 0.022 * (k % 7) as f64 / 6.0;
+                let (x, y) = p.at(tau, 0.0, 0.4);
+                let w = 200.0 * tau;
+                worst = worst
+                    .max((x - 0.2 * w.sin()).abs())
+                    .max((y - 0.4 * w.cos()).abs());
+            }
+        }
+        assert!(worst < 4e-16, "{worst:e}");
+    }
+
+    /// The crests in closed form against a dense scan of the solution
+    /// itself: an output `0.3 + 2x − y` of an offset oscillator, damped
+    /// (`μ` = −0.1) and not, over spans holding none, one and several
+    /// extremes (and arcs either side of `π`). Each crest found is a local
+    /// extreme of the scan (its value the solution's to 1e-12, and not
+    /// below its neighbours 1e-4 away: a sampled neighbour of a crest is
+    /// within `ω²·(1e-4)²/2·|amplitude|` ≈ 1e-8 of it, so the test allows
+    /// 1e-12), and every interior extreme of the scan has a crest within
+    /// 1e-4 of it.
+    #[test]
+    fn the_crests_are_the_extremes_of_the_solution() {
+        for mu in [-0.1, 0.0] {
+            let (a, b) = ([mu, 2.0, -2.0, mu], [1.0, 0.0]);
+            let p = Pair::new(0, 1, a, b).expect("oscillator");
+            let e = Exact {
+                pairs: vec![p.clone()],
+                mask: vec![0.0, 0.0],
+            };
+            let c = Crest {
+                amp: 0,
+                pair: 0,
+                d: [2.0, -1.0],
+                d0: 0.3,
+            };
+            let out = |tau: f64| {
+                let (x, y) = p.at(tau, 1.5, -0.5);
+                0.3 + 2.0 * x - y
+            };
+            for span in [0.3, 0.5, 1.2, 2.0, 2.9, 9.0] {
+                let mut found = Vec::new();
+                e.crests(std::slice::from_ref(&c), &[1.5, -0.5], span, |_, v, tau| {
+                    found.push((tau(), v))
+                });
+                for &(tau, v) in &found {
+                    assert!(tau > 0.0 && tau < span, "{mu} {span}: {tau}");
+                    assert!((v - out(tau)).abs() < 1e-12, "{tau}: {v} {}", out(tau));
+                    let (l, r) = (out(tau - 1e-4), out(tau + 1e-4));
+                    let extreme = (v >= l.max(r) - 1e-12) || (v <= l.min(r) + 1e-12);
+                    assert!(extreme, "{mu} {tau}: {l} {v} {r}");
+                }
+                let d = 1e-4;
+                for k in 1..(span / d) as usize {
+                    let (l, m, r) = (
+                        out((k - 1) as f64 * d),
+                        out(k as f64 * d),
+                        out((k + 1) as f64 * d),
+                    );
+                    if (m > l && m > r) || (m < l && m < r) {
+                        let tau = k as f64 * d;
+                        // undamped, a crest comes once a span: every
+                        // later one a period on is the same
+                        let near = |f: &(f64, f64)| {
+                            if mu == 0.0 {
+                                // the period π
+                                let off = (tau - f.0).rem_euclid(std::f64::consts::PI);
+                                off <= d || std::f64::consts::PI - off <= d
+                            } else {
+                                (tau - f.0).abs() <= d
+                            }
+                        };
+                        assert!(
+                            found.iter().any(near),
+                            "μ {mu}, span {span}: the extreme at {tau} is missing from {found:?}"
+                        );
+                    }
+                }
+                // one extreme every π/ω = 1.57 (undamped: each of the
+                // two once)
+                if span > 5.0 {
+                    let least = if mu == 0.0 { 2 } else { 5 };
+                    assert!(found.len() >= least, "{found:?}");
+                }
+            }
         }
     }
 
