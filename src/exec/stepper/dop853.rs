@@ -9,6 +9,7 @@
 //! in a step whose interior is asked for (a sample or an event inside it).
 
 use super::adaptive::{Adaptive, StepControl};
+use super::lanes::{pairs, pairs_mut, Lanes, Pair};
 use super::{Restart, State, Stepper};
 use crate::exec::{Rhs, RunError};
 
@@ -245,62 +246,72 @@ pub mod tab {
 
 /// Dormand–Prince 8(5,3).
 ///
-/// The stages' rates are held side by side (`k[s * n..(s + 1) * n]`), and
-/// every sum `Σ_j a_j k_j` is taken term by term over all states at once:
-/// the same sums in the same order as state by state (each from `0.0`,
-/// the terms in the row's order), so the same bits, without a bounds check
-/// or a second indirection per term and state.
+/// The states are taken two at a time (a block: [`Lanes`], one SSE2
+/// register), and each block keeps its 16 stages' rates together
+/// (`k[b][s]`), so that every sum `Σ_j a_j k_j` of a row is, block by
+/// block, a load at a fixed offset, a multiplication and an addition per
+/// term, its coefficients constants: each row is summed by its own
+/// instance of [`sum`] (the row a constant, its terms unrolled). Each
+/// lane's sum is the one taken state by state (from `0.0`, the row's terms
+/// in order), so the bits are those of the plain loops. A last block's
+/// second lane, past the states, stays zero.
 #[derive(Debug)]
 pub struct Dop853 {
     /// Tolerances and step size.
     adapt: Adaptive,
-    /// The 16 stages' rates, `n` each: stage 0 the step's start, 12 its end.
-    k: Vec<f64>,
+    /// The 16 stages' rates, block by block: stage 0 the step's start, 12
+    /// its end.
+    k: Vec<[Pair; 16]>,
+    /// The step's start, by block.
+    x: Vec<Pair>,
     /// Whether stages 13..16 and the extension's coefficients are those of
     /// the last step.
     extended: bool,
-    /// A stage's point.
+    /// A stage's point, two values a block (the evaluation reads the
+    /// first `n`).
     point: Vec<f64>,
-    /// The step's sums: the 8th-order `Σ b_j k_j` (stage 13's), then the
-    /// 5th-order error's `Σ E5_j k_j`.
-    sum: Vec<f64>,
-    /// The extension's coefficients of the last step, `n` each: `dy`,
-    /// `r1`, `r2` and `d4..d7` (`dop853.f`'s `rcont1..8` but the first).
-    cont: Vec<f64>,
+    /// A stage's rates, as long (the evaluation writes the first `n`, the
+    /// rest stay zero).
+    rates: Vec<f64>,
+    /// The step's error sums by block: the 3rd-order `Σ (b_j − bhh_j)
+    /// k_j` and the 5th-order `Σ E5_j k_j`.
+    err: Vec<[Pair; 2]>,
+    /// The extension's coefficients of the last step by block: `dy`, `r1`,
+    /// `r2` and `d4..d7` (`dop853.f`'s `rcont1..8` but the first).
+    cont: Vec<[Pair; 7]>,
     /// The step's end (its rates are stage 12's too).
     end: State,
 }
 
-/// States summed together: the sums of a block stay in registers across
-/// a row's terms, and its four lanes are two vector operations a term.
-const LANES: usize = 4;
-
-/// `out[i] = f(i, Σ_j a_j k_j[i])` over the terms `(j, a_j)` of `row`,
-/// each sum from `0.0` in the row's order (state by state the same
-/// operations as `acc = 0.0; acc += a_j·k_j[i]`, so the same bits); stage
-/// `j`'s rates are `k[j * n..(j + 1) * n]`, `n = out.len()`.
+/// `Σ_j a_j k_j` over the terms `(j, a_j)` of `row` for one block of
+/// stages `k`, each lane from `0.0`, the terms in the row's order (state by
+/// state the same operations as `acc = 0.0; acc += a_j·k_j`, so the same
+/// bits). Inlined into a caller whose `row` is a constant, the terms
+/// unroll.
 #[inline(always)]
-fn combine(out: &mut [f64], row: &[(usize, f64)], k: &[f64], f: impl Fn(usize, f64) -> f64) {
-    let n = out.len();
-    let blocks = n / LANES * LANES;
-    for i0 in (0..blocks).step_by(LANES) {
-        let mut acc = [0.0; LANES];
-        for &(j, a) in row {
-            let kj = &k[j * n + i0..j * n + i0 + LANES];
-            for (c, &kv) in acc.iter_mut().zip(kj) {
-                *c += a * kv;
-            }
-        }
-        for (l, (o, &c)) in out[i0..i0 + LANES].iter_mut().zip(&acc).enumerate() {
-            *o = f(i0 + l, c);
-        }
+fn sum(row: &[(usize, f64)], k: &[Pair; 16]) -> Lanes {
+    let mut acc = Lanes::zero();
+    for &(j, a) in row {
+        acc = acc.add(Lanes::splat(a).mul(Lanes::load(&k[j])));
     }
-    for (i, o) in out.iter_mut().enumerate().skip(blocks) {
-        let mut acc = 0.0;
-        for &(j, a) in row {
-            acc += a * k[j * n + i];
-        }
-        *o = f(i, acc);
+    acc
+}
+
+/// Block `b` of `v` (a last block's second lane, past `v`, zero).
+#[inline(always)]
+fn block(v: &[f64], b: usize) -> Pair {
+    [v[2 * b], v.get(2 * b + 1).copied().unwrap_or(0.0)]
+}
+
+/// The blocks `v` into `out` (the lanes past `out` dropped).
+#[inline(always)]
+fn from_blocks(out: &mut [f64], mut v: impl Iterator<Item = Lanes>) {
+    let odd = out.len() % 2 == 1;
+    for (o, v) in pairs_mut(out).zip(&mut v) {
+        v.store(o);
+    }
+    if let (true, Some(o), Some(v)) = (odd, out.last_mut(), v.next()) {
+        *o = v.pair()[0];
     }
 }
 
@@ -314,23 +325,52 @@ impl Dop853 {
             fac_max: tab::FAC_MAX,
             exponent: tab::EXPONENT,
         };
+        let blocks = n.div_ceil(2);
         Dop853 {
             adapt: Adaptive::new(rtol, atol, max_step, control),
-            k: vec![0.0; 16 * n],
+            k: vec![[[0.0; 2]; 16]; blocks],
+            x: vec![[0.0; 2]; blocks],
             extended: false,
-            point: vec![0.0; n],
-            sum: vec![0.0; 2 * n],
-            cont: vec![0.0; 7 * n],
+            point: vec![0.0; 2 * blocks],
+            rates: vec![0.0; 2 * blocks],
+            err: vec![[[0.0; 2]; 2]; blocks],
+            cont: vec![[[0.0; 2]; 7]; blocks],
             end: State::new(n),
         }
     }
 
-    /// Evaluate stage `s` of a step of `h` from `x` at `t` into its rates.
-    fn stage(&mut self, rhs: &mut Rhs, s: usize, x: &[f64], h: f64) -> Result<(), RunError> {
-        let n = x.len();
-        combine(&mut self.point, tab::A[s], &self.k, |i, a| x[i] + h * a);
-        let k = &mut self.k[s * n..(s + 1) * n];
-        rhs.eval_rates(rhs.t + tab::C[s] * h, &self.point, k)
+    /// `self.rates` (their first `n` set) into stage `s`.
+    #[inline(always)]
+    fn put(&mut self, s: usize) {
+        for (kb, r) in self.k.iter_mut().zip(pairs(&self.rates)) {
+            kb[s] = *r;
+        }
+    }
+
+    /// Evaluate stage `S` of a step of `h` from `self.x` at `rhs.t` into
+    /// its rates.
+    fn stage<const S: usize>(&mut self, rhs: &mut Rhs, h: f64) -> Result<(), RunError> {
+        let n = self.end.x.len();
+        let hv = Lanes::splat(h);
+        for ((p, kb), xb) in pairs_mut(&mut self.point).zip(&self.k).zip(&self.x) {
+            Lanes::load(xb).add(hv.mul(sum(tab::A[S], kb))).store(p);
+        }
+        rhs.eval_rates(
+            rhs.t + tab::C[S] * h,
+            &self.point[..n],
+            &mut self.rates[..n],
+        )?;
+        self.put(S);
+        Ok(())
+    }
+
+    /// The extension's coefficient `d(4 + M)` of a step of `h` (its row a
+    /// constant, as a stage's).
+    fn cont_row<const M: usize>(&mut self, h: f64) {
+        let hv = Lanes::splat(h);
+        for (c, kb) in self.cont.iter_mut().zip(&self.k) {
+            hv.mul(sum(tab::D[M], kb)).store(&mut c[3 + M]);
+        }
     }
 }
 
@@ -352,33 +392,50 @@ impl Stepper for Dop853 {
     fn try_step(&mut self, rhs: &mut Rhs, cur: &State, h: f64) -> Result<bool, RunError> {
         let n = cur.x.len();
         self.extended = false;
-        self.k[..n].copy_from_slice(&cur.f);
-        for s in 1..12 {
-            self.stage(rhs, s, &cur.x, h)?;
+        for (b, xb) in self.x.iter_mut().enumerate() {
+            *xb = block(&cur.x, b);
         }
-        // the step's end from the 8th-order sum, kept for the error below
-        let b = &mut self.sum[..n];
-        combine(b, tab::A[12], &self.k, |_, a| a);
-        for ((y, &x), &b) in self.end.x.iter_mut().zip(&cur.x).zip(&*b) {
-            *y = x + h * b;
-        }
+        self.rates[..n].copy_from_slice(&cur.f);
+        self.put(0);
+        self.stage::<1>(rhs, h)?;
+        self.stage::<2>(rhs, h)?;
+        self.stage::<3>(rhs, h)?;
+        self.stage::<4>(rhs, h)?;
+        self.stage::<5>(rhs, h)?;
+        self.stage::<6>(rhs, h)?;
+        self.stage::<7>(rhs, h)?;
+        self.stage::<8>(rhs, h)?;
+        self.stage::<9>(rhs, h)?;
+        self.stage::<10>(rhs, h)?;
+        self.stage::<11>(rhs, h)?;
+        // the step's end from the 8th-order sum, and the 3rd-order error
+        // from it: `Σ b_j k_j − Σ bhh_j k_j`, term by term
+        let hv = Lanes::splat(h);
+        let blocks = self.err.iter_mut().zip(&self.k).zip(&self.x);
+        let ends = blocks.map(|((e, kb), xb)| {
+            let b = sum(tab::A[12], kb);
+            let mut a3 = b;
+            for &(j, c) in &tab::BHH {
+                a3 = a3.sub(Lanes::splat(c).mul(Lanes::load(&kb[j])));
+            }
+            a3.store(&mut e[0]);
+            Lanes::load(xb).add(hv.mul(b))
+        });
+        from_blocks(&mut self.end.x, ends);
         rhs.eval(rhs.t + h, &self.end.x, &mut self.end.f)?;
-        self.k[12 * n..13 * n].copy_from_slice(&self.end.f);
+        self.rates[..n].copy_from_slice(&self.end.f);
+        self.put(12);
         // the error as in `dop853.f`: the 5th-order estimate, divided by
         // a blend with the 3rd-order one, `h·e5² / √((e5² + e3²/100)·n)`
-        combine(&mut self.sum[n..], tab::E5, &self.k, |_, a| a);
-        let b3 = &mut self.sum[..n];
-        for &(j, c) in &tab::BHH {
-            for (a3, &kj) in b3.iter_mut().zip(&self.k[j * n..(j + 1) * n]) {
-                *a3 -= c * kj;
-            }
+        for (e, kb) in self.err.iter_mut().zip(&self.k) {
+            sum(tab::E5, kb).store(&mut e[1]);
         }
         let (mut e5, mut e3) = (0.0, 0.0);
-        let (a3, a5) = self.sum.split_at(n);
         for i in 0..n {
+            let [a3, a5] = self.err[i / 2].map(|a| a[i % 2]);
             let sk = self.adapt.weight(i, cur.x[i], self.end.x[i]);
-            e5 += (a5[i] / sk).powi(2);
-            e3 += (a3[i] / sk).powi(2);
+            e5 += (a5 / sk).powi(2);
+            e3 += (a3 / sk).powi(2);
         }
         let err = if n == 0 || e5 == 0.0 {
             0.0
@@ -406,36 +463,37 @@ impl Stepper for Dop853 {
     ) -> Result<(), RunError> {
         let n = cur.x.len();
         if !self.extended {
-            for s in 13..16 {
-                self.stage(rhs, s, &cur.x, h)?;
-            }
-            let (head, d) = self.cont.split_at_mut(3 * n);
-            for (dm, row) in d.chunks_exact_mut(n).zip(tab::D) {
-                combine(dm, row, &self.k, |_, a| h * a);
-            }
-            let (dy, r) = head.split_at_mut(n);
-            let (r1, r2) = r.split_at_mut(n);
-            for i in 0..n {
-                let (y0, f0) = (cur.x[i], self.k[i]);
-                dy[i] = self.end.x[i] - y0;
-                r1[i] = h * f0 - dy[i];
-                r2[i] = 2.0 * dy[i] - h * (self.end.f[i] + f0);
+            self.stage::<13>(rhs, h)?;
+            self.stage::<14>(rhs, h)?;
+            self.stage::<15>(rhs, h)?;
+            self.cont_row::<0>(h);
+            self.cont_row::<1>(h);
+            self.cont_row::<2>(h);
+            self.cont_row::<3>(h);
+            let (hv, two) = (Lanes::splat(h), Lanes::splat(2.0));
+            let blocks = self.cont.iter_mut().zip(&self.k).zip(&self.x);
+            for (b, ((c, kb), xb)) in blocks.enumerate() {
+                let (y0, y1) = (Lanes::load(xb), Lanes::load(&block(&self.end.x, b)));
+                let (f0, f1) = (Lanes::load(&kb[0]), Lanes::load(&kb[12]));
+                let dy = y1.sub(y0);
+                dy.store(&mut c[0]);
+                hv.mul(f0).sub(dy).store(&mut c[1]);
+                two.mul(dy).sub(hv.mul(f1.add(f0))).store(&mut c[2]);
             }
             self.extended = true;
         }
-        let s1 = 1.0 - theta;
-        let c = |m: usize| &self.cont[m * n..(m + 1) * n];
-        let (dy, r1, r2) = (c(0), c(1), c(2));
-        let (d0, d1, d2, d3) = (c(3), c(4), c(5), c(6));
-        for (i, out) in out[..n].iter_mut().enumerate() {
-            let p = d2[i] + theta * d3[i];
-            let p = d1[i] + s1 * p;
-            let p = d0[i] + theta * p;
-            let p = r2[i] + s1 * p;
-            let p = r1[i] + theta * p;
-            let p = dy[i] + s1 * p;
-            *out = cur.x[i] + theta * p;
-        }
+        let (th, s1) = (Lanes::splat(theta), Lanes::splat(1.0 - theta));
+        let values = self.cont.iter().zip(&self.x).map(|(c, xb)| {
+            let c = |m: usize| Lanes::load(&c[m]);
+            let p = c(5).add(th.mul(c(6)));
+            let p = c(4).add(s1.mul(p));
+            let p = c(3).add(th.mul(p));
+            let p = c(2).add(s1.mul(p));
+            let p = c(1).add(th.mul(p));
+            let p = c(0).add(s1.mul(p));
+            Lanes::load(xb).add(th.mul(p))
+        });
+        from_blocks(&mut out[..n], values);
         Ok(())
     }
 

@@ -12,6 +12,7 @@ mod adaptive;
 pub mod dop853;
 mod dormand_prince;
 pub mod exact;
+mod lanes;
 mod rk4;
 
 pub use dop853::Dop853;
