@@ -9,7 +9,7 @@
 //! in a step whose interior is asked for (a sample or an event inside it).
 
 use super::adaptive::{Adaptive, StepControl};
-use super::lanes::{pairs, pairs_mut, Lanes, Pair};
+use super::lanes::{Lanes, Pair};
 use super::{Restart, State, Stepper};
 use crate::exec::{Rhs, RunError};
 
@@ -254,7 +254,9 @@ pub mod tab {
 /// instance of [`sum`] (the row a constant, its terms unrolled). Each
 /// lane's sum is the one taken state by state (from `0.0`, the row's terms
 /// in order), so the bits are those of the plain loops. A last block's
-/// second lane, past the states, stays zero.
+/// second lane, past the states, stays zero. A vector of blocks is the
+/// states in order (`as_flattened`), so the evaluation reads and writes
+/// them in place.
 #[derive(Debug)]
 pub struct Dop853 {
     /// Tolerances and step size.
@@ -264,15 +266,16 @@ pub struct Dop853 {
     k: Vec<[Pair; 16]>,
     /// The step's start, by block.
     x: Vec<Pair>,
+    /// The step's end, by block.
+    y: Vec<Pair>,
     /// Whether stages 13..16 and the extension's coefficients are those of
     /// the last step.
     extended: bool,
-    /// A stage's point, two values a block (the evaluation reads the
-    /// first `n`).
-    point: Vec<f64>,
-    /// A stage's rates, as long (the evaluation writes the first `n`, the
-    /// rest stay zero).
-    rates: Vec<f64>,
+    /// A stage's point (the evaluation reads the first `n` values).
+    point: Vec<Pair>,
+    /// A stage's rates (the evaluation writes the first `n`, the rest stay
+    /// zero).
+    rates: Vec<Pair>,
     /// The step's error sums by block: the 3rd-order `Σ (b_j − bhh_j)
     /// k_j` and the 5th-order `Σ E5_j k_j`.
     err: Vec<[Pair; 2]>,
@@ -281,6 +284,14 @@ pub struct Dop853 {
     cont: Vec<[Pair; 7]>,
     /// The step's end (its rates are stage 12's too).
     end: State,
+}
+
+/// The blocks `rates` into stage `s` of the blocks `k`.
+#[inline(always)]
+fn put(k: &mut [[Pair; 16]], s: usize, rates: &[Pair]) {
+    for (kb, r) in k.iter_mut().zip(rates) {
+        kb[s] = *r;
+    }
 }
 
 /// `Σ_j a_j k_j` over the terms `(j, a_j)` of `row` for one block of
@@ -295,24 +306,6 @@ fn sum(row: &[(usize, f64)], k: &[Pair; 16]) -> Lanes {
         acc = acc.add(Lanes::splat(a).mul(Lanes::load(&k[j])));
     }
     acc
-}
-
-/// Block `b` of `v` (a last block's second lane, past `v`, zero).
-#[inline(always)]
-fn block(v: &[f64], b: usize) -> Pair {
-    [v[2 * b], v.get(2 * b + 1).copied().unwrap_or(0.0)]
-}
-
-/// The blocks `v` into `out` (the lanes past `out` dropped).
-#[inline(always)]
-fn from_blocks(out: &mut [f64], mut v: impl Iterator<Item = Lanes>) {
-    let odd = out.len() % 2 == 1;
-    for (o, v) in pairs_mut(out).zip(&mut v) {
-        v.store(o);
-    }
-    if let (true, Some(o), Some(v)) = (odd, out.last_mut(), v.next()) {
-        *o = v.pair()[0];
-    }
 }
 
 impl Dop853 {
@@ -330,20 +323,13 @@ impl Dop853 {
             adapt: Adaptive::new(rtol, atol, max_step, control),
             k: vec![[[0.0; 2]; 16]; blocks],
             x: vec![[0.0; 2]; blocks],
+            y: vec![[0.0; 2]; blocks],
             extended: false,
-            point: vec![0.0; 2 * blocks],
-            rates: vec![0.0; 2 * blocks],
+            point: vec![[0.0; 2]; blocks],
+            rates: vec![[0.0; 2]; blocks],
             err: vec![[[0.0; 2]; 2]; blocks],
             cont: vec![[[0.0; 2]; 7]; blocks],
             end: State::new(n),
-        }
-    }
-
-    /// `self.rates` (their first `n` set) into stage `s`.
-    #[inline(always)]
-    fn put(&mut self, s: usize) {
-        for (kb, r) in self.k.iter_mut().zip(pairs(&self.rates)) {
-            kb[s] = *r;
         }
     }
 
@@ -352,15 +338,15 @@ impl Dop853 {
     fn stage<const S: usize>(&mut self, rhs: &mut Rhs, h: f64) -> Result<(), RunError> {
         let n = self.end.x.len();
         let hv = Lanes::splat(h);
-        for ((p, kb), xb) in pairs_mut(&mut self.point).zip(&self.k).zip(&self.x) {
+        for ((p, kb), xb) in self.point.iter_mut().zip(&self.k).zip(&self.x) {
             Lanes::load(xb).add(hv.mul(sum(tab::A[S], kb))).store(p);
         }
         rhs.eval_rates(
             rhs.t + tab::C[S] * h,
-            &self.point[..n],
-            &mut self.rates[..n],
+            &self.point.as_flattened()[..n],
+            &mut self.rates.as_flattened_mut()[..n],
         )?;
-        self.put(S);
+        put(&mut self.k, S, &self.rates);
         Ok(())
     }
 
@@ -385,18 +371,16 @@ impl Stepper for Dop853 {
         cur: &mut State,
         target: f64,
     ) -> Result<(f64, f64), RunError> {
-        self.adapt
-            .choose(rhs, cur, target, &mut self.end, &mut self.point)
+        let scratch = self.point.as_flattened_mut();
+        self.adapt.choose(rhs, cur, target, &mut self.end, scratch)
     }
 
     fn try_step(&mut self, rhs: &mut Rhs, cur: &State, h: f64) -> Result<bool, RunError> {
         let n = cur.x.len();
         self.extended = false;
-        for (b, xb) in self.x.iter_mut().enumerate() {
-            *xb = block(&cur.x, b);
-        }
-        self.rates[..n].copy_from_slice(&cur.f);
-        self.put(0);
+        self.x.as_flattened_mut()[..n].copy_from_slice(&cur.x);
+        self.rates.as_flattened_mut()[..n].copy_from_slice(&cur.f);
+        put(&mut self.k, 0, &self.rates);
         self.stage::<1>(rhs, h)?;
         self.stage::<2>(rhs, h)?;
         self.stage::<3>(rhs, h)?;
@@ -411,20 +395,25 @@ impl Stepper for Dop853 {
         // the step's end from the 8th-order sum, and the 3rd-order error
         // from it: `Σ b_j k_j − Σ bhh_j k_j`, term by term
         let hv = Lanes::splat(h);
-        let blocks = self.err.iter_mut().zip(&self.k).zip(&self.x);
-        let ends = blocks.map(|((e, kb), xb)| {
+        let blocks = self
+            .err
+            .iter_mut()
+            .zip(&mut self.y)
+            .zip(&self.k)
+            .zip(&self.x);
+        for (((e, y), kb), xb) in blocks {
             let b = sum(tab::A[12], kb);
             let mut a3 = b;
             for &(j, c) in &tab::BHH {
                 a3 = a3.sub(Lanes::splat(c).mul(Lanes::load(&kb[j])));
             }
             a3.store(&mut e[0]);
-            Lanes::load(xb).add(hv.mul(b))
-        });
-        from_blocks(&mut self.end.x, ends);
+            Lanes::load(xb).add(hv.mul(b)).store(y);
+        }
+        self.end.x.copy_from_slice(&self.y.as_flattened()[..n]);
         rhs.eval(rhs.t + h, &self.end.x, &mut self.end.f)?;
-        self.rates[..n].copy_from_slice(&self.end.f);
-        self.put(12);
+        self.rates.as_flattened_mut()[..n].copy_from_slice(&self.end.f);
+        put(&mut self.k, 12, &self.rates);
         // the error as in `dop853.f`: the 5th-order estimate, divided by
         // a blend with the 3rd-order one, `h·e5² / √((e5² + e3²/100)·n)`
         for (e, kb) in self.err.iter_mut().zip(&self.k) {
@@ -471,9 +460,9 @@ impl Stepper for Dop853 {
             self.cont_row::<2>(h);
             self.cont_row::<3>(h);
             let (hv, two) = (Lanes::splat(h), Lanes::splat(2.0));
-            let blocks = self.cont.iter_mut().zip(&self.k).zip(&self.x);
-            for (b, ((c, kb), xb)) in blocks.enumerate() {
-                let (y0, y1) = (Lanes::load(xb), Lanes::load(&block(&self.end.x, b)));
+            let blocks = self.cont.iter_mut().zip(&self.k).zip(&self.x).zip(&self.y);
+            for (((c, kb), xb), yb) in blocks {
+                let (y0, y1) = (Lanes::load(xb), Lanes::load(yb));
                 let (f0, f1) = (Lanes::load(&kb[0]), Lanes::load(&kb[12]));
                 let dy = y1.sub(y0);
                 dy.store(&mut c[0]);
@@ -483,7 +472,9 @@ impl Stepper for Dop853 {
             self.extended = true;
         }
         let (th, s1) = (Lanes::splat(theta), Lanes::splat(1.0 - theta));
-        let values = self.cont.iter().zip(&self.x).map(|(c, xb)| {
+        let out = &mut out[..n];
+        let blocks = self.cont.iter().zip(&self.x).zip(out.chunks_mut(2));
+        for ((c, xb), o) in blocks {
             let c = |m: usize| Lanes::load(&c[m]);
             let p = c(5).add(th.mul(c(6)));
             let p = c(4).add(s1.mul(p));
@@ -491,9 +482,11 @@ impl Stepper for Dop853 {
             let p = c(2).add(s1.mul(p));
             let p = c(1).add(th.mul(p));
             let p = c(0).add(s1.mul(p));
-            Lanes::load(xb).add(th.mul(p))
-        });
-        from_blocks(&mut out[..n], values);
+            let v = Lanes::load(xb).add(th.mul(p)).pair();
+            for (o, v) in o.iter_mut().zip(v) {
+                *o = v;
+            }
+        }
         Ok(())
     }
 

@@ -126,21 +126,6 @@ impl Lanes {
     }
 }
 
-/// The whole pairs of `v`, in order (an odd last value left out).
-#[inline(always)]
-pub fn pairs(v: &[f64]) -> impl Iterator<Item = &Pair> {
-    // (`chunks_exact(2)` yields slices of two: the conversion cannot fail)
-    v.chunks_exact(2)
-        .map(|c| c.try_into().expect("a chunk of two"))
-}
-
-/// The same, to write.
-#[inline(always)]
-pub fn pairs_mut(v: &mut [f64]) -> impl Iterator<Item = &mut Pair> {
-    v.chunks_exact_mut(2)
-        .map(|c| c.try_into().expect("a chunk of two"))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
