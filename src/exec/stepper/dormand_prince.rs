@@ -18,6 +18,10 @@ pub struct DormandPrince {
     stage: State,
     /// The step's end (the FSAL stage 7 is `end.f`).
     end: State,
+    /// The dense output's coefficients `r2..r5` of the last step (`CONTD5`;
+    /// `n` each), and whether they are the last step's.
+    cont: [Vec<f64>; 4],
+    dense: bool,
     /// The oscillators integrated exactly (`run.exact_linear`), if any.
     exact: Option<Exact>,
 }
@@ -38,6 +42,8 @@ impl DormandPrince {
             k: [v(), v(), v(), v(), v(), v()],
             stage: State::new(n),
             end: State::new(n),
+            cont: [v(), v(), v(), v()],
+            dense: false,
             exact: None,
         }
     }
@@ -68,6 +74,7 @@ impl Stepper for DormandPrince {
 
     fn try_step(&mut self, rhs: &mut Rhs, cur: &State, h: f64) -> Result<bool, RunError> {
         let n = cur.x.len();
+        self.dense = false;
         let rows: [&[f64]; 5] = [
             &dp::A[1][..1],
             &dp::A[2][..2],
@@ -136,7 +143,9 @@ impl Stepper for DormandPrince {
     }
 
     /// The dense output of order 4 (Hairer, Nørsett & Wanner §II.6, their
-    /// `CONTD5`), from the step's stages: no evaluation.
+    /// `CONTD5`), from the step's stages: no evaluation. Its coefficients
+    /// once a step (a step's crest probes, samples and event search ask
+    /// for several points), then the polynomial in `theta`.
     fn interpolate(
         &mut self,
         rhs: &mut Rhs,
@@ -145,22 +154,39 @@ impl Stepper for DormandPrince {
         h: f64,
         out: &mut [f64],
     ) -> Result<(), RunError> {
-        let d = dp::D;
-        let s1 = 1.0 - theta;
         let n = cur.x.len();
+        if !self.dense {
+            let d = dp::D;
+            let [c2, c3, c4, c5] = &mut self.cont;
+            let (c2, c3, c4, c5) = (&mut c2[..n], &mut c3[..n], &mut c4[..n], &mut c5[..n]);
+            let (x, f, xn, fnew) = (&cur.x[..n], &cur.f[..n], &self.end.x[..n], &self.end.f[..n]);
+            let (k1, k2, k3, k4) = (
+                &self.k[1][..n],
+                &self.k[2][..n],
+                &self.k[3][..n],
+                &self.k[4][..n],
+            );
+            for i in 0..n {
+                let r2 = xn[i] - x[i];
+                let r3 = h * f[i] - r2;
+                c2[i] = r2;
+                c3[i] = r3;
+                c4[i] = r2 - h * fnew[i] - r3;
+                c5[i] = h
+                    * (d[0] * f[i]
+                        + d[2] * k1[i]
+                        + d[3] * k2[i]
+                        + d[4] * k3[i]
+                        + d[5] * k4[i]
+                        + d[6] * fnew[i]);
+            }
+            self.dense = true;
+        }
+        let s1 = 1.0 - theta;
+        let [r2, r3, r4, r5] = &self.cont;
+        let (r2, r3, r4, r5) = (&r2[..n], &r3[..n], &r4[..n], &r5[..n]);
         for (i, out) in out[..n].iter_mut().enumerate() {
-            let y0 = cur.x[i];
-            let r2 = self.end.x[i] - y0;
-            let r3 = h * cur.f[i] - r2;
-            let r4 = r2 - h * self.end.f[i] - r3;
-            let r5 = h
-                * (d[0] * cur.f[i]
-                    + d[2] * self.k[1][i]
-                    + d[3] * self.k[2][i]
-                    + d[4] * self.k[3][i]
-                    + d[5] * self.k[4][i]
-                    + d[6] * self.end.f[i]);
-            *out = y0 + theta * (r2 + s1 * (r3 + theta * (r4 + s1 * r5)));
+            *out = cur.x[i] + theta * (r2[i] + s1 * (r3[i] + theta * (r4[i] + s1 * r5[i])));
         }
         if let Some(e) = &self.exact {
             e.set(rhs.operate, theta * h, &cur.x, out);
