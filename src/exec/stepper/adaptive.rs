@@ -124,6 +124,12 @@ impl Adaptive {
         }
     }
 
+    /// The states' mean magnitudes [`Adaptive::weight`] reads: one per
+    /// state on a noisy machine, none on an ideal one (or before a step).
+    pub fn mean(&self) -> &[f64] {
+        &self.mean
+    }
+
     /// On a noisy machine, add the state `x` at `t` (a step's start) to
     /// the states' magnitudes over the memory, and update their means.
     fn note(&mut self, t: f64, x: &[f64]) {

@@ -294,6 +294,20 @@ fn put(k: &mut [[Pair; 16]], s: usize, rates: &[Pair]) {
     }
 }
 
+/// The values `f`, one per state, into stage `s` of the blocks `k` (a
+/// last block's second lane, past the states, stays as it is: zero).
+#[inline(always)]
+fn put_values(k: &mut [[Pair; 16]], s: usize, f: &[f64]) {
+    let pairs = f.chunks_exact(2);
+    let last = pairs.remainder();
+    for (kb, p) in k.iter_mut().zip(pairs) {
+        kb[s] = [p[0], p[1]];
+    }
+    if let (Some(kb), [v]) = (k.get_mut(f.len() / 2), last) {
+        kb[s][0] = *v;
+    }
+}
+
 /// `Σ_j a_j k_j` over the terms `(j, a_j)` of `row` for one block of
 /// stages `k`, each lane from `0.0`, the terms in the row's order (state by
 /// state the same operations as `acc = 0.0; acc += a_j·k_j`, so the same
@@ -379,8 +393,7 @@ impl Stepper for Dop853 {
         let n = cur.x.len();
         self.extended = false;
         self.x.as_flattened_mut()[..n].copy_from_slice(&cur.x);
-        self.rates.as_flattened_mut()[..n].copy_from_slice(&cur.f);
-        put(&mut self.k, 0, &self.rates);
+        put_values(&mut self.k, 0, &cur.f);
         self.stage::<1>(rhs, h)?;
         self.stage::<2>(rhs, h)?;
         self.stage::<3>(rhs, h)?;
@@ -412,19 +425,34 @@ impl Stepper for Dop853 {
         }
         self.end.x.copy_from_slice(&self.y.as_flattened()[..n]);
         rhs.eval(rhs.t + h, &self.end.x, &mut self.end.f)?;
-        self.rates.as_flattened_mut()[..n].copy_from_slice(&self.end.f);
-        put(&mut self.k, 12, &self.rates);
+        put_values(&mut self.k, 12, &self.end.f);
         // the error as in `dop853.f`: the 5th-order estimate, divided by
         // a blend with the 3rd-order one, `h·e5² / √((e5² + e3²/100)·n)`
         for (e, kb) in self.err.iter_mut().zip(&self.k) {
             sum(tab::E5, kb).store(&mut e[1]);
         }
+        // each state weighed as by `Adaptive::weight`, `atol + rtol·max(|x0|,
+        // |x1|, mean)`, two at a time; the squares added state by state in
+        // order (the same bits as the loop over states)
+        let (atol, rtol) = (Lanes::splat(self.adapt.atol), Lanes::splat(self.adapt.rtol));
+        let mean = self.adapt.mean();
+        // one per state on a noisy machine, none on an ideal one
+        let mean = if mean.len() == n { mean } else { &[] };
+        let mut means = mean.chunks(2);
         let (mut e5, mut e3) = (0.0, 0.0);
-        for i in 0..n {
-            let [a3, a5] = self.err[i / 2].map(|a| a[i % 2]);
-            let sk = self.adapt.weight(i, cur.x[i], self.end.x[i]);
-            e5 += (a5 / sk).powi(2);
-            e3 += (a3 / sk).powi(2);
+        let blocks = self.err.iter().zip(&self.x).zip(&self.y).enumerate();
+        for (b, ((e, x0), x1)) in blocks {
+            let mut m = Lanes::load(x0).abs().max(Lanes::load(x1).abs());
+            if let Some(c) = means.next() {
+                m = m.max(Lanes::load(&[c[0], c.get(1).copied().unwrap_or(0.0)]));
+            }
+            let sk = atol.add(rtol.mul(m));
+            let [a3, a5] = e.map(|a| Lanes::load(&a).div(sk));
+            let (s5, s3) = (a5.mul(a5).pair(), a3.mul(a3).pair());
+            for l in 0..(n - 2 * b).min(2) {
+                e5 += s5[l];
+                e3 += s3[l];
+            }
         }
         let err = if n == 0 || e5 == 0.0 {
             0.0

@@ -16,8 +16,8 @@ pub type Pair = [f64; 2];
 mod imp {
     use super::Pair;
     use std::arch::x86_64::{
-        __m128d, _mm_add_pd, _mm_loadu_pd, _mm_mul_pd, _mm_set1_pd, _mm_setzero_pd, _mm_storeu_pd,
-        _mm_sub_pd,
+        __m128d, _mm_add_pd, _mm_and_pd, _mm_andnot_pd, _mm_cmpunord_pd, _mm_div_pd, _mm_loadu_pd,
+        _mm_max_pd, _mm_mul_pd, _mm_or_pd, _mm_set1_pd, _mm_setzero_pd, _mm_storeu_pd, _mm_sub_pd,
     };
 
     /// Two lanes in a register.
@@ -63,6 +63,30 @@ mod imp {
         #[inline(always)]
         pub fn mul(self, b: Self) -> Self {
             Lanes(unsafe { _mm_mul_pd(self.0, b.0) })
+        }
+        /// Lane by lane `self / b`.
+        #[inline(always)]
+        pub fn div(self, b: Self) -> Self {
+            Lanes(unsafe { _mm_div_pd(self.0, b.0) })
+        }
+        /// Lane by lane `|self|` (the sign bit cleared).
+        #[inline(always)]
+        pub fn abs(self) -> Self {
+            Lanes(unsafe { _mm_andnot_pd(_mm_set1_pd(-0.0), self.0) })
+        }
+        /// Lane by lane `self.max(b)` as `f64::max`: a NaN lane gives the
+        /// other (`maxpd` gives `b` where either is NaN: where `b` is, take
+        /// `self`).
+        #[inline(always)]
+        pub fn max(self, b: Self) -> Self {
+            unsafe {
+                let b_nan = _mm_cmpunord_pd(b.0, b.0);
+                let m = _mm_max_pd(self.0, b.0);
+                Lanes(_mm_or_pd(
+                    _mm_and_pd(b_nan, self.0),
+                    _mm_andnot_pd(b_nan, m),
+                ))
+            }
         }
     }
 }
@@ -111,6 +135,21 @@ mod imp {
         pub fn mul(self, b: Self) -> Self {
             Lanes([self.0[0] * b.0[0], self.0[1] * b.0[1]])
         }
+        /// Lane by lane `self / b`.
+        #[inline(always)]
+        pub fn div(self, b: Self) -> Self {
+            Lanes([self.0[0] / b.0[0], self.0[1] / b.0[1]])
+        }
+        /// Lane by lane `|self|`.
+        #[inline(always)]
+        pub fn abs(self) -> Self {
+            Lanes(self.0.map(f64::abs))
+        }
+        /// Lane by lane `self.max(b)` (`f64::max`).
+        #[inline(always)]
+        pub fn max(self, b: Self) -> Self {
+            Lanes([self.0[0].max(b.0[0]), self.0[1].max(b.0[1])])
+        }
     }
 }
 
@@ -132,7 +171,10 @@ mod tests {
 
     /// Every operation is the scalar one lane by lane, to the bit: signed
     /// zeros, subnormals, infinities and NaN included (a NaN's payload
-    /// aside, only whether it is one).
+    /// aside, only whether it is one). `max` of two zeros of either sign
+    /// may be either (`f64::max` leaves it open; the error weights, its
+    /// only use, are `atol + rtol·m` with `m ≥ 0` squared after a
+    /// division, which no zero's sign reaches).
     #[test]
     fn lanes_are_the_scalar_operations() {
         let vals = [
@@ -156,14 +198,22 @@ mod tests {
                 for &b0 in &vals {
                     let b1 = a0 * 0.75 - b0;
                     let (a, b) = (Lanes::load(&[a0, a1]), Lanes::load(&[b0, b1]));
-                    let ops: [(Lanes, [f64; 2]); 3] = [
+                    let ops: [(Lanes, [f64; 2]); 5] = [
                         (a.add(b), [a0 + b0, a1 + b1]),
                         (a.sub(b), [a0 - b0, a1 - b1]),
                         (a.mul(b), [a0 * b0, a1 * b1]),
+                        (a.div(b), [a0 / b0, a1 / b1]),
+                        (a.abs(), [a0.abs(), a1.abs()]),
                     ];
                     for (got, want) in ops {
                         let got = got.pair();
                         assert!(same(got[0], want[0]) && same(got[1], want[1]));
+                    }
+                    // a NaN against a number gives the number, either way round
+                    let max = a.max(b).pair();
+                    let zeros = |x: f64, y: f64| x == 0.0 && y == 0.0;
+                    for (got, x, y) in [(max[0], a0, b0), (max[1], a1, b1)] {
+                        assert!(same(got, x.max(y)) || zeros(x, y) && got == 0.0);
                     }
                 }
             }
