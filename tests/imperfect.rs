@@ -661,9 +661,11 @@ fn a_function_generator_on_noise_changes_segment_at_every_crossing() {
 #[test]
 fn the_noise_bound_follows_the_noise_through_pots_summers_and_integrators() {
     // the bound on each line of the noise, per slot: a summer's own line
-    // amplitude a = σ·√(2/K); a pot at 0.5 behind it half of that; a summer
-    // of gain 10 on the pot its own a plus 10·a/2; an integrator (capacitor
-    // exact) of the summer its own a plus a/ωₖ, the integral's amplitude
+    // amplitude a = σ·√(2/K), times the spline's gain λₖ (the bound on a
+    // line's spline, `Imperfect::knot_factor`: 1 < λₖ < 1.17); a pot at
+    // 0.5 behind it half of that; a summer of gain 10 on the pot its own a
+    // plus 10·a/2; an integrator (capacitor exact) of the summer its own a
+    // plus a/ωₖ, the integral's amplitude
     let e = r#""Z": Pot(input: "+REF", setting: 0.0),
                "S": Summer(inputs: [(from: "Z")]),
                "P": Pot(input: "S", setting: 0.5),
@@ -679,10 +681,11 @@ fn the_noise_bound_follows_the_noise_through_pots_summers_and_integrators() {
     let im = prog.imperfect().unwrap();
     let rho = anacomp::compile::imperfect::line_bounds(&prog, im);
     let slot = |n: &str| prog.names().iter().position(|m| m == n).unwrap();
-    let a = im.line_amplitude();
     // a few roundings of sums of two terms
     let close = |x: f64, y: f64| (x - y).abs() <= 4.0 * f64::EPSILON * y;
-    for (k, w) in im.omega.iter().enumerate() {
+    for (k, (w, f)) in im.omega.iter().zip(im.knot_factor()).enumerate() {
+        assert!(f > 1.0 && f < 1.17);
+        let a = im.line_amplitude() * f;
         assert!(close(rho[slot("S")][k], a));
         assert!(close(rho[slot("P")][k], 0.5 * a));
         assert!(close(rho[slot("T")][k], 6.0 * a));

@@ -15,10 +15,22 @@
 //! between grid values, this is infinitely differentiable: the adaptive
 //! stepper sees a smooth right-hand side and takes steps of the size the
 //! problem needs (a piecewise-linear noise put a kink into every grid
-//! interval, which the error estimate rejected step after step). A pass
-//! evaluates the `K` sines and cosines once, for every amplifier
-//! ([`Imperfect::fill_noise`]), with the polynomial [`sin_cos`], so the
-//! values do not depend on the platform's `libm`.
+//! interval, which the error estimate rejected step after step).
+//!
+//! The sum is *evaluated* by a quintic spline on knots `j·Δ`,
+//! [`KNOTS_PER_INTERVAL`] to a noise interval: at each knot one control
+//! point per amplifier, the sum of its lines each scaled by the spline's
+//! gain `λₖ` so that the spline passes through the sum at every knot (the
+//! `K` sines and cosines once for every amplifier, with the polynomial
+//! [`sin_cos`], so the values do not depend on the platform's `libm`), and
+//! at any time the B-spline's weights of the six control points about it,
+//! six products per amplifier ([`Imperfect::fill_noise`]) where the sum
+//! took 24. Control points are kept in a small ring in the evaluator's
+//! workspace ([`Knots`]) and computed only when a pass reaches a new cell.
+//! The spline is still a pure function of (seed, element, time), C⁴,
+//! within 7·10⁻⁹ V of the line sum on the named machine (against its
+//! 5·10⁻⁴ V rms), and its bounds are the lines' times
+//! [`Imperfect::knot_factor`].
 
 use crate::patch::Imperfections;
 
@@ -76,6 +88,31 @@ const MUL_CURVE: u64 = 10;
 /// cost of 12 sines and cosines per pass for the whole machine.
 pub const NOISE_LINES: usize = 12;
 const _: () = assert!(NOISE_LINES % 4 == 0 && NOISE_LINES % 3 == 0);
+
+/// The degree of the spline the noise is evaluated by: quintic, so the
+/// noise is C⁴ and a pass costs `DEGREE + 1` products per amplifier. What
+/// decides is how smooth the noise is, not how close to the line sum: the
+/// eighth-order step control resolves every jump in a derivative the
+/// right-hand side has. On the copying run on the named machine (seed 0;
+/// the line sum itself: 25 292 steps, 2 rejected), a cubic Hermite
+/// interpolant of the sum and its slope (C¹, within 3·10⁻⁸ V) took 33 943
+/// steps (95 rejected) at 8 knots an interval, 25 541 at 16 and 25 283 at
+/// 32, where its knots (two sums each) cost as much as the sum did; a cubic
+/// spline (C²) 63 477 at 4 knots and 33 973 at 8; the quintic 25 802 at 2,
+/// 25 355 at 3 and 25 296 (1 rejected) at 4.
+pub const DEGREE: usize = 5;
+
+/// Knots per noise interval: the spacing `Δ = noise_interval / 4` of the
+/// spline's knots, `ωΔ ≤ π/4` on the band's top line (see [`DEGREE`] for
+/// the choice).
+pub const KNOTS_PER_INTERVAL: f64 = 4.0;
+
+/// Knots kept in a workspace's ring: a cell needs `DEGREE + 1` control
+/// points, a step of the named machine spans about two cells (2 ms
+/// against Δ = 1.25 ms), and going back to a step's start (a rejection,
+/// event location) must find them still there.
+pub const RING: usize = 16;
+const _: () = assert!(DEGREE % 2 == 1 && DEGREE < 8 && RING >= 2 * (DEGREE + 1));
 
 /// Noisy slots per block of [`Imperfect::fill_noise`]'s sum: sixteen
 /// accumulators, one per slot, that stay in four AVX registers (eight of
@@ -289,12 +326,101 @@ pub struct Imperfect {
     /// Per noisy slot, its lines' coefficients `(of sin, of cos)`, volts:
     /// `NOISE_LINES` pairs for each entry of `noisy`.
     pub lines: Vec<(f64, f64)>,
+    /// The knot spacing `Δ = noise_interval / KNOTS_PER_INTERVAL`, seconds.
+    pub knot: f64,
+    /// Per line, the spline's gain `λₖ = 1/B̂(ωₖΔ)` ([`spline_gain`]): the
+    /// control points are the lines' sum with each line scaled by it.
+    pub lambda: [f64; NOISE_LINES],
+    /// The weights of a cell's `DEGREE + 1` control points as polynomials
+    /// in the place `s` in the cell, lowest power first ([`bspline`]).
+    weights: [[f64; DEGREE + 1]; DEGREE + 1],
+    /// `weights` by power, the control points' coefficients of `sᶦ` in
+    /// lanes (zeros past the last): Horner's rule on two AVX vectors.
+    by_power: [[f64; 8]; DEGREE + 1],
     /// Per slot, the index of its entry in `noisy` (`u32::MAX`: none).
     noise_index: Vec<u32>,
-    /// `lines` again, laid out for [`Imperfect::fill_noise`]: per block of
-    /// [`BLOCK`] entries of `noisy`, per line, the block's coefficients of
-    /// the sine, then those of the cosine (zeros past the last entry).
+    /// `lines` times `lambda`, laid out for the control points: per block
+    /// of [`BLOCK`] entries of `noisy`, per line, the block's coefficients
+    /// of the sine, then those of the cosine (zeros past the last entry).
     blocks: Vec<f64>,
+}
+
+/// The control points of a run's noise: a ring of [`RING`] knots, each
+/// tagged by its index `j` on the grid, with every noisy amplifier's
+/// control point there. Owned by the evaluator's workspace (the
+/// [`Imperfect`] stays immutable and shared across threads); a control
+/// point depends only on its knot, so a run is the same whichever ones it
+/// had to compute again.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Knots {
+    /// Per entry, the knot's index (`i64::MIN`: empty).
+    tag: [i64; RING],
+    /// Per entry, `stride` control points by the index of the amplifier in
+    /// `noisy` (zeros past the last).
+    data: Vec<f64>,
+    /// The noisy slots rounded up to whole blocks.
+    stride: usize,
+    /// The cell of the last fill (`i64::MIN`: none) and where its control
+    /// points start in `data`: a cell's passes look them up once.
+    cell: i64,
+    at: [usize; DEGREE + 1],
+}
+
+impl Knots {
+    /// An empty ring for a machine without noise.
+    pub fn none() -> Self {
+        Knots {
+            tag: [i64::MIN; RING],
+            data: Vec::new(),
+            stride: 0,
+            cell: i64::MIN,
+            at: [0; DEGREE + 1],
+        }
+    }
+}
+
+/// The centred cardinal B-spline of degree [`DEGREE`] on a cell: the
+/// weights of the control points `j − (DEGREE − 1)/2 … j + (DEGREE + 1)/2`
+/// at `u = j + s`, as polynomials in `s` ∈ [0, 1) (lowest power first).
+/// From the truncated powers, `β(x) = Σₖ (−1)ᵏ·C(p+1, k)·(x + (p+1)/2 −
+/// k)₊ᵖ / p!` (de Boor, "A Practical Guide to Splines", ch. IX): every
+/// coefficient before the division an integer below 2⁵³, so each weight's
+/// coefficients are exact but for the one division by p!.
+fn bspline() -> [[f64; DEGREE + 1]; DEGREE + 1] {
+    let p = DEGREE as i64;
+    let binom = |n: i64, k: i64| (0..k).fold(1i64, |c, i| c * (n - i) / (i + 1));
+    let fact = (1..=p).product::<i64>() as f64;
+    let mut w = [[0.0; DEGREE + 1]; DEGREE + 1];
+    for (m, w) in w.iter_mut().enumerate() {
+        // the weight of control point m is β(s + (p−1)/2 − m): its truncated
+        // powers are (s + p − m − k)₊ᵖ, nonzero on [0, 1) where p − m − k ≥ 0
+        for (i, w) in w.iter_mut().enumerate() {
+            let mut c = 0i64;
+            for k in 0..=(p - m as i64) {
+                let n = p - m as i64 - k;
+                let sign = if k % 2 == 0 { 1 } else { -1 };
+                c += sign * binom(p + 1, k) * binom(p, i as i64) * n.pow((p - i as i64) as u32);
+            }
+            *w = c as f64 / fact;
+        }
+    }
+    w
+}
+
+/// The spline's gain on a line of `θ = ωΔ` radians a knot: `1/B̂(θ)`, with
+/// `B̂(θ) = Σₘ β(m)·cos mθ` the B-spline's symbol (its values at the
+/// knots, `w[m][0]`). Control points `λ·f(jΔ)` of a sinusoid `f` make the
+/// spline interpolate it at every knot: the spline of `e^{iωt}` at knot `l`
+/// is `λ·e^{iωlΔ}·Σₘ β(m)e^{−imθ}` (Schoenberg's cardinal interpolation;
+/// β is even).
+fn spline_gain(weights: &[[f64; DEGREE + 1]; DEGREE + 1], theta: f64) -> f64 {
+    let half = (DEGREE as i64 - 1) / 2;
+    let symbol: f64 = weights
+        .iter()
+        .enumerate()
+        .map(|(m, w)| w[0] * sin_cos((half - m as i64) as f64 * theta).1)
+        .sum();
+    1.0 / symbol
 }
 
 /// `lines` (`NOISE_LINES` pairs per noisy slot, `n` slots) in blocks, as
@@ -359,9 +485,22 @@ impl Imperfect {
                 }
             }
         }
-        let blocks = blocked(&lines, noisy.len());
+        let knot = im.noise_interval / KNOTS_PER_INTERVAL;
+        let weights = bspline();
+        let lambda = omega.map(|w| spline_gain(&weights, w * knot));
+        let scaled: Vec<(f64, f64)> = lines
+            .chunks_exact(NOISE_LINES)
+            .flat_map(|coef| coef.iter().zip(lambda).map(|(&(a, b), l)| (l * a, l * b)))
+            .collect();
+        let blocks = blocked(&scaled, noisy.len());
         Imperfect {
             blocks,
+            knot,
+            lambda,
+            weights,
+            by_power: std::array::from_fn(|i| {
+                std::array::from_fn(|m| weights.get(m).map_or(0.0, |w| w[i]))
+            }),
             offset,
             drift,
             gain,
@@ -409,19 +548,81 @@ impl Imperfect {
         (g, b)
     }
 
+    /// An empty ring of control points for this machine's noise (a
+    /// workspace's).
+    pub fn knots(&self) -> Knots {
+        let stride = self.noisy.len().div_ceil(BLOCK) * BLOCK;
+        Knots {
+            data: vec![0.0; RING * stride],
+            stride,
+            ..Knots::none()
+        }
+    }
+
+    /// The cell of `t` on the knot grid, `j = ⌊t/Δ⌋`, and the place in it,
+    /// `s = t/Δ − j` in [0, 1] (the subtraction exact for `t ≥ 0`; just
+    /// below a knot below 0 it may round to 1, where the spline is the
+    /// next cell's at 0). The floor by truncation, without a call to the
+    /// library's `floor`.
+    #[inline]
+    fn cell(&self, t: f64) -> (i64, f64) {
+        let u = t / self.knot;
+        let j = u as i64;
+        let j = if (j as f64) > u { j - 1 } else { j };
+        (j, u - j as f64)
+    }
+
+    /// The first of the control points of cell `j`.
+    #[inline]
+    fn first(j: i64) -> i64 {
+        j - (DEGREE as i64 - 1) / 2
+    }
+
+    /// The weights of a cell's control points at `s`, each by Horner's rule
+    /// from its highest power.
+    #[inline(always)]
+    fn cell_weights(&self, s: f64) -> [f64; DEGREE + 1] {
+        self.weights
+            .map(|c| c.iter().rev().fold(0.0, |p, &k| k + s * p))
+    }
+
+    /// Each line's bound on the spline relative to the line's own: its gain
+    /// `λₖ` (`lambda`). The spline of a line `ρ·sin ωt` is `Σⱼ cⱼ·β(t/Δ −
+    /// j)` with `|cⱼ| ≤ λρ`; the B-spline is nonnegative and sums to 1, so
+    /// the spline is at most `λρ`; its second derivative is the spline of
+    /// degree `DEGREE − 2` of the control points' second differences over
+    /// `Δ²` (de Boor, ch. X), at most `λρ·4 sin²(ωΔ/2)/Δ² ≤ λρω²`. The
+    /// spline is linear in the lines, so the factor carries through every
+    /// sum the bounds of [`line_bounds`] make. On the named machine's top
+    /// line, `ωΔ ≈ π/4`: 17 % more.
+    pub fn knot_factor(&self) -> [f64; NOISE_LINES] {
+        self.lambda
+    }
+
     /// Every noisy slot's noise at time `t` into `out` (indexed by slot;
-    /// other slots are left alone). One sine and cosine per line for the
-    /// whole machine, then `2·NOISE_LINES` multiplies and adds per
-    /// amplifier, [`BLOCK`] amplifiers at a time in vector registers (on
-    /// AVX when the processor has it). Each amplifier's sum is added in
-    /// line order, as [`Imperfect::noise_at`] adds it, with plain
-    /// multiplications and additions (no fused multiply-add), so the value
-    /// is the same to the bit on every processor.
+    /// other slots are left alone): the spline of degree [`DEGREE`] through
+    /// the control points of `t`'s cell, taken from the ring `knots` or
+    /// computed into it ([`Imperfect::knots`]; a new one costs one sine and
+    /// cosine per line for the whole machine and `2·NOISE_LINES` products
+    /// per amplifier, in AVX when the processor has it), then `DEGREE + 1`
+    /// products per amplifier. The control points are line sums added in
+    /// line order and the spline one fixed sum, with plain multiplications
+    /// and additions (no fused multiply-add), so the value is
+    /// [`Imperfect::noise_at`]'s to the bit on every processor, whichever
+    /// control points the ring held.
     ///
     /// # Panics
-    /// If `out` is shorter than the program's slots.
+    /// If `out` is shorter than the program's slots, or `knots` is not this
+    /// machine's ring.
     #[inline]
-    pub fn fill_noise(&self, t: f64, out: &mut [f64]) {
+    pub fn fill_noise(&self, t: f64, knots: &mut Knots, out: &mut [f64]) {
+        self.fill_noise_on(t, knots, out, true);
+    }
+
+    /// [`Imperfect::fill_noise`], in AVX if `avx` and the processor has it,
+    /// else portably.
+    #[inline(always)]
+    fn fill_noise_on(&self, t: f64, knots: &mut Knots, out: &mut [f64], avx: bool) {
         if self.noisy.is_empty() {
             return;
         }
@@ -430,26 +631,125 @@ impl Imperfect {
             out.len() >= self.noise_index.len(),
             "a noise buffer too short"
         );
+        let n = knots.stride;
+        assert!(
+            n * 2 * NOISE_LINES == self.blocks.len() && knots.data.len() == RING * n,
+            "a ring of control points of another machine"
+        );
+        let avx = avx && has_avx();
+        let (j, s) = self.cell(t);
+        if knots.cell != j {
+            for m in 0..=DEGREE {
+                knots.at[m] = n * self.knot_entry(Self::first(j) + m as i64, knots, avx);
+            }
+            knots.cell = j;
+        }
+        let at = knots.at;
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the processor has AVX (checked just above), and `out`
-            // covers every noisy slot (asserted above)
-            unsafe { self.fill_noise_avx(t, out) };
+        if avx {
+            // SAFETY: the processor has AVX (`has_avx`), every `at` starts
+            // an entry of `n` values in `knots.data`, `n` covers `noisy` in
+            // whole blocks, and `out` covers every noisy slot (asserted above)
+            unsafe { self.spline_avx(s, &at, &knots.data, out) };
             return;
         }
-        self.fill_noise_blocks(t, out);
+        let w = self.cell_weights(s);
+        for (i, &slot) in self.noisy.iter().enumerate() {
+            out[slot as usize] = spline(&w, |m| knots.data[at[m] + i]);
+        }
     }
 
-    /// [`Imperfect::fill_noise`] in AVX: the sines and cosines three lines
-    /// at a time, four accumulators of four lanes per block, the lines'
-    /// sines and cosines broadcast from memory, the coefficients read from
-    /// memory by the multiplications.
+    /// The spline's sum in AVX at `s`: the weights by Horner's rule in two
+    /// vectors (each lane as [`Imperfect::cell_weights`] has it), then four
+    /// amplifiers a vector, each lane as [`spline`] adds it.
     ///
     /// # Safety
-    /// The processor must have AVX, and `out` must cover every noisy slot.
+    /// The processor must have AVX; each of `at` must start `stride` values
+    /// of `data`, the noisy slots rounded up to whole blocks, and `out`
+    /// must cover every noisy slot.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    unsafe fn fill_noise_avx(&self, t: f64, out: &mut [f64]) {
+    unsafe fn spline_avx(&self, s: f64, at: &[usize; DEGREE + 1], data: &[f64], out: &mut [f64]) {
+        use std::arch::x86_64::*;
+        let sv = _mm256_set1_pd(s);
+        let (mut lo, mut hi) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        for c in self.by_power.iter().rev() {
+            // as `cell_weights`: k + s·p
+            lo = _mm256_add_pd(_mm256_loadu_pd(c.as_ptr()), _mm256_mul_pd(sv, lo));
+            hi = _mm256_add_pd(_mm256_loadu_pd(c.as_ptr().add(4)), _mm256_mul_pd(sv, hi));
+        }
+        let mut ws = [0.0; 8];
+        _mm256_storeu_pd(ws.as_mut_ptr(), lo);
+        _mm256_storeu_pd(ws.as_mut_ptr().add(4), hi);
+        let w: [__m256d; DEGREE + 1] = std::array::from_fn(|m| _mm256_broadcast_sd(&ws[m]));
+        let p = data.as_ptr();
+        let o = out.as_mut_ptr();
+        for (q, four) in self.noisy.chunks(4).enumerate() {
+            let i = 4 * q;
+            let mut acc = _mm256_mul_pd(w[0], _mm256_loadu_pd(p.add(at[0] + i)));
+            for m in 1..=DEGREE {
+                let c = _mm256_loadu_pd(p.add(at[m] + i));
+                acc = _mm256_add_pd(acc, _mm256_mul_pd(w[m], c));
+            }
+            if let &[a, b, c, d] = four {
+                let (lo, hi) = (_mm256_castpd256_pd128(acc), _mm256_extractf128_pd::<1>(acc));
+                _mm_storel_pd(o.add(a as usize), lo);
+                _mm_storeh_pd(o.add(b as usize), lo);
+                _mm_storel_pd(o.add(c as usize), hi);
+                _mm_storeh_pd(o.add(d as usize), hi);
+            } else {
+                let mut v = [0.0; 4];
+                _mm256_storeu_pd(v.as_mut_ptr(), acc);
+                for (&slot, v) in four.iter().zip(v) {
+                    *o.add(slot as usize) = v;
+                }
+            }
+        }
+    }
+
+    /// The ring's entry holding knot `j`'s control points, computed into it
+    /// unless it is there already.
+    #[inline]
+    fn knot_entry(&self, j: i64, knots: &mut Knots, avx: bool) -> usize {
+        let e = j.rem_euclid(RING as i64) as usize;
+        if knots.tag[e] != j {
+            let n = knots.stride;
+            self.control_points(j, &mut knots.data[e * n..(e + 1) * n], avx);
+            knots.tag[e] = j;
+        }
+        e
+    }
+
+    /// Knot `j`'s control points into `c` (by the index in `noisy`; `c`
+    /// the noisy slots rounded up to whole blocks).
+    #[inline(never)]
+    fn control_points(&self, j: i64, c: &mut [f64], avx: bool) {
+        let t = self.knot_time(j);
+        #[cfg(target_arch = "x86_64")]
+        if avx {
+            assert_eq!(c.len() * 2 * NOISE_LINES, self.blocks.len());
+            // SAFETY: the processor has AVX (the caller's `has_avx`), and
+            // `c` covers every block (asserted above)
+            unsafe { self.control_points_avx(t, c) };
+            return;
+        }
+        let _ = avx;
+        let basis = self.basis(t);
+        for (q, c) in c.iter_mut().enumerate().take(self.noisy.len()) {
+            *c = self.control_point(q, &basis);
+        }
+    }
+
+    /// [`Imperfect::control_points`] in AVX: the sines and cosines four
+    /// lines at a time, four accumulators of four lanes per block, the
+    /// lines' sines and cosines broadcast from memory, the coefficients
+    /// read from memory by the multiplications.
+    ///
+    /// # Safety
+    /// The processor must have AVX, and `c` must cover every block.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    unsafe fn control_points_avx(&self, t: f64, c: &mut [f64]) {
         use std::arch::x86_64::*;
         const LANES: usize = 4;
         const VECS: usize = BLOCK / LANES;
@@ -462,8 +762,7 @@ impl Imperfect {
             _mm256_storeu_pd(cos.as_mut_ptr().add(j), c);
         }
         let row = 2 * BLOCK;
-        let blocks = self.blocks.chunks_exact(NOISE_LINES * row);
-        for (coef, slots) in blocks.zip(self.noisy.chunks(BLOCK)) {
+        for (b, coef) in self.blocks.chunks_exact(NOISE_LINES * row).enumerate() {
             let mut acc = [_mm256_setzero_pd(); VECS];
             let mut line = |k: usize| {
                 let s = _mm256_broadcast_sd(&sin[k]);
@@ -484,60 +783,82 @@ impl Imperfect {
                 line(k + 1);
                 line(k + 2);
             }
-            // SAFETY (the stores): the caller's `out` covers every noisy slot
-            if slots.len() == BLOCK {
-                // a full block: each lane stored from its register
-                for (acc, four) in acc.iter().zip(slots.chunks_exact(LANES)) {
-                    let out = out.as_mut_ptr();
-                    let (lo, hi) = (
-                        _mm256_castpd256_pd128(*acc),
-                        _mm256_extractf128_pd::<1>(*acc),
-                    );
-                    _mm_storel_pd(out.add(four[0] as usize), lo);
-                    _mm_storeh_pd(out.add(four[1] as usize), lo);
-                    _mm_storel_pd(out.add(four[2] as usize), hi);
-                    _mm_storeh_pd(out.add(four[3] as usize), hi);
-                }
-            } else {
-                let mut sums = [0.0; BLOCK];
-                for (v, acc) in acc.iter().enumerate() {
-                    _mm256_storeu_pd(sums.as_mut_ptr().add(v * LANES), *acc);
-                }
-                for (&slot, &v) in slots.iter().zip(&sums) {
-                    *out.get_unchecked_mut(slot as usize) = v;
-                }
+            // SAFETY (the stores): the caller's `c` covers every block
+            for (v, acc) in acc.iter().enumerate() {
+                _mm256_storeu_pd(c.as_mut_ptr().add(b * BLOCK + v * LANES), *acc);
             }
         }
     }
 
-    /// The portable body of [`Imperfect::fill_noise`] (as
-    /// [`Imperfect::fill_noise_avx`], in whatever vectors the compiler
-    /// finds).
-    #[inline(always)]
-    fn fill_noise_blocks(&self, t: f64, out: &mut [f64]) {
-        let basis = self.basis(t);
+    /// The control point of the `q`-th noisy slot at the knot whose lines'
+    /// sines and cosines are `basis`: the line sum of its lines times
+    /// `lambda`, read from `blocks`.
+    #[inline]
+    fn control_point(&self, q: usize, basis: &[(f64, f64); NOISE_LINES]) -> f64 {
         let row = 2 * BLOCK;
-        let blocks = self.blocks.chunks_exact(NOISE_LINES * row);
-        for (coef, slots) in blocks.zip(self.noisy.chunks(BLOCK)) {
-            let mut acc = [0.0f64; BLOCK];
-            for (&(s, c), line) in basis.iter().zip(coef.chunks_exact(row)) {
-                let (a, b) = line.split_at(BLOCK);
-                for l in 0..BLOCK {
-                    // as `line_sum`: acc + (a·sin + b·cos)
-                    acc[l] += a[l] * s + b[l] * c;
-                }
-            }
-            for (&slot, v) in slots.iter().zip(acc) {
-                out[slot as usize] = v;
-            }
-        }
+        let (b, l) = (q / BLOCK, q % BLOCK);
+        let block = &self.blocks[b * NOISE_LINES * row..(b + 1) * NOISE_LINES * row];
+        block
+            .chunks_exact(row)
+            .zip(basis)
+            .fold(0.0, |acc, (line, &(s, c))| {
+                acc + (line[l] * s + line[BLOCK + l] * c)
+            })
     }
 
     /// The noise on `slot`'s output at time `t` (0 for a slot without
-    /// noise): the value [`Imperfect::fill_noise`] gives, to the bit.
+    /// noise): the value [`Imperfect::fill_noise`] gives, to the bit (its
+    /// control points computed afresh, by the same sums in the same order).
     pub fn noise_at(&self, slot: u32, t: f64) -> f64 {
+        let (_, s) = self.cell(t);
+        self.spline_at(slot, t, &self.cell_weights(s))
+    }
+
+    /// The noise's time derivative on `slot` at `t` (volts per second):
+    /// the spline's, the noise [`Imperfect::fill_noise`] gives.
+    pub fn noise_rate(&self, slot: u32, t: f64) -> f64 {
+        let (_, s) = self.cell(t);
+        self.spline_at(slot, t, &self.rate_weights(s, 1)) / self.knot
+    }
+
+    /// The `order`-th derivatives in `s` of a cell's weights at `s`.
+    fn rate_weights(&self, s: f64, order: usize) -> [f64; DEGREE + 1] {
+        self.weights.map(|c| {
+            (order..=DEGREE).rev().fold(0.0, |p, i| {
+                let falling = (i + 1 - order..=i).product::<usize>() as f64;
+                falling * c[i] + s * p
+            })
+        })
+    }
+
+    /// `slot`'s control points about `t` summed with the weights `w`.
+    fn spline_at(&self, slot: u32, t: f64, w: &[f64; DEGREE + 1]) -> f64 {
+        let Some(q) = self
+            .noise_index
+            .get(slot as usize)
+            .filter(|&&q| q != u32::MAX)
+        else {
+            return 0.0;
+        };
+        let (j, _) = self.cell(t);
+        let c: [f64; DEGREE + 1] = std::array::from_fn(|m| {
+            let basis = self.basis(self.knot_time(Self::first(j) + m as i64));
+            self.control_point(*q as usize, &basis)
+        });
+        spline(w, |m| c[m])
+    }
+
+    /// The exact sum of `slot`'s lines at `t`, the function the spline
+    /// follows (0 for a slot without noise).
+    pub fn line_sum_at(&self, slot: u32, t: f64) -> f64 {
         self.lines_of(slot)
             .map_or(0.0, |coef| line_sum(coef, &self.basis(t)))
+    }
+
+    /// The time of knot `j`, `j·Δ`.
+    #[inline]
+    fn knot_time(&self, j: i64) -> f64 {
+        j as f64 * self.knot
     }
 
     /// The sines and cosines of every line at `t`.
@@ -562,20 +883,22 @@ impl Imperfect {
     pub fn line_amplitude(&self) -> f64 {
         self.noise * (2.0 / NOISE_LINES as f64).sqrt()
     }
+}
 
-    /// The noise's time derivative on `slot` at `t` (volts per second).
-    pub fn noise_rate(&self, slot: u32, t: f64) -> f64 {
-        let Some(coef) = self.lines_of(slot) else {
-            return 0.0;
-        };
-        coef.iter()
-            .zip(&self.omega)
-            .map(|(&(a, b), w)| {
-                let (s, c) = sin_cos(w * t);
-                w * (a * c - b * s)
-            })
-            .sum()
-    }
+/// Whether the processor has AVX (never, off x86-64).
+#[inline]
+fn has_avx() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    return std::arch::is_x86_feature_detected!("avx");
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// The spline's value from a cell's weights and its control points `c(m)`:
+/// `Σₘ wₘ·c(m)`, added in order.
+#[inline(always)]
+fn spline(w: &[f64; DEGREE + 1], c: impl Fn(usize) -> f64) -> f64 {
+    (1..=DEGREE).fold(w[0] * c(0), |acc, m| acc + w[m] * c(m))
 }
 
 /// `Σₖ aₖ·sin ωₖt + bₖ·cos ωₖt` from the lines' coefficients and sines and
@@ -604,7 +927,8 @@ pub fn terms_bound(
 }
 
 /// Per slot, per noise line, a bound on the amplitude of that line in the
-/// slot's noise: its amplifier's own line plus what reaches it from noisy
+/// slot's noise: its amplifier's own line (times [`Imperfect::knot_factor`],
+/// the bound on the line's spline) plus what reaches it from noisy
 /// amplifiers upstream. Every amplifier's noise is a sum of the same
 /// lines, so through the linear elements the noise on any slot is such a
 /// sum too, each line's amplitude at most `Σ |gain| ·` its inputs' (the
@@ -624,13 +948,15 @@ pub fn terms_bound(
 /// bound does not know (`docs/executor.md`).
 pub fn line_bounds(prog: &super::Program, im: &Imperfect) -> Vec<[f64; NOISE_LINES]> {
     use super::program::{Op, SwitchKind};
+    // an amplifier's own lines, as interpolated on the knots
+    let factor = im.knot_factor();
     let own = |slot: u32| {
         let a = if im.is_noisy(slot) {
             im.line_amplitude()
         } else {
             0.0
         };
-        [a; NOISE_LINES]
+        factor.map(|f| a * f)
     };
     let n = prog.names().len();
     let mut rho: Vec<[f64; NOISE_LINES]> = (0..n as u32).map(own).collect();
@@ -787,17 +1113,28 @@ mod tests {
     }
 
     #[test]
-    fn the_blocked_noise_is_each_amplifiers_sum_to_the_bit() {
+    fn the_blocked_noise_is_each_amplifiers_spline_to_the_bit() {
         // 37 amplifiers: two full blocks and a part one; passive slots between
         let names: Vec<String> = (0..82).map(|i| format!("E{i}")).collect();
         let amps: Vec<u32> = (2..82).filter(|i| i % 2 == 0).take(37).collect();
         let p = Imperfect::draw(&Imperfections::eai680(4), &names, &amps, &[]);
         let (mut out, mut plain) = (vec![f64::NAN; 82], vec![f64::NAN; 82]);
-        for j in 0..500 {
-            let t = j as f64 * 0.013_7 - 1.0;
-            p.fill_noise(t, &mut out);
-            // the portable body, whatever `fill_noise` chose
-            p.fill_noise_blocks(t, &mut plain);
+        let (mut ring, mut plain_ring) = (p.knots(), p.knots());
+        // times as a run visits them: forward in stages, back to a step's
+        // start (a rejection, event location), and jumps past the ring's
+        // eight knots (a new run's start, a reset), before zero too
+        let times = (0..500).map(|j| {
+            let t = j as f64 * 0.000_237 - 0.01;
+            match j % 7 {
+                3 => t - 0.002,
+                5 => t + 0.031 * (j % 3) as f64,
+                _ => t,
+            }
+        });
+        for t in times {
+            p.fill_noise(t, &mut ring, &mut out);
+            // the portable knots, whatever `fill_noise` chose
+            p.fill_noise_on(t, &mut plain_ring, &mut plain, false);
             for slot in 0..82u32 {
                 let o = out[slot as usize];
                 if amps.contains(&slot) {
@@ -813,6 +1150,150 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The spline's error on a line of `θ = ωΔ` radians a knot, in its
+    /// `power`-th derivative, relative to `ρ·(1/Δ)^power` of the line:
+    /// by Poisson's summation the spline of `e^{iθu}` (`u = t/Δ`) is
+    /// `λ·Σₘ β̂(θ + 2πm)·e^{i(θ+2πm)u}`, `β̂(ξ) = (sin(ξ/2)/(ξ/2))^(p+1)` the
+    /// B-spline's Fourier transform, so it is the line times `g = λβ̂(θ)`
+    /// plus aliases at `θ + 2πm`, and its error is at most
+    /// `|1 − g|·θ^power + λ·Σ_{m≠0} β̂(θ + 2πm)·|θ + 2πm|^power` (the
+    /// aliases' phases lined up; 200 aliases, the rest below 10⁻¹⁶ of it).
+    fn spline_error(theta: f64, power: i32) -> f64 {
+        let lambda = spline_gain(&bspline(), theta);
+        let hat = |x: f64| ((0.5 * x).sin() / (0.5 * x)).powi(DEGREE as i32 + 1);
+        let aliases: f64 = (1..=100)
+            .flat_map(|m| [m as f64, -m as f64])
+            .map(|m| {
+                let x = theta + std::f64::consts::TAU * m;
+                hat(x) * x.abs().powi(power)
+            })
+            .sum();
+        (1.0 - lambda * hat(theta)).abs() * theta.powi(power) + lambda * aliases
+    }
+
+    #[test]
+    fn the_spline_noise_is_within_its_alias_bound_of_the_line_sum() {
+        // on the named machine (Δ = 1.25 ms, lines of a = 2.04e-4 V to
+        // 628 rad/s, ωΔ ≤ π/4) the bound Σₖ a·E(ωₖΔ) of `spline_error`: the
+        // top line's error is about 2·(θ/(2π − θ))⁶ ≈ 1.7e-5 of it at
+        // θ = π/4, the bound over the lines 6.6e-9 V against the 5e-4 V
+        // rms; measured 6.2e-9 V (in 2 s of three amplifiers the top lines'
+        // aliases come near lining up): the spline's error, not a rounding
+        // (1e-19 V), and the grid the one the bound is for
+        let im = Imperfections::eai680(0);
+        let names: Vec<String> = ["+REF", "-REF", "A", "B", "C"].map(String::from).to_vec();
+        let p = Imperfect::draw(&im, &names, &[2, 3, 4], &[]);
+        let a = p.line_amplitude();
+        let bound: f64 = p
+            .omega
+            .iter()
+            .map(|w| a * spline_error(w * p.knot, 0))
+            .sum();
+        let mut worst = 0.0f64;
+        for j in 0..200_000 {
+            let t = j as f64 * 1.01e-5;
+            for slot in 2..5 {
+                worst = worst.max((p.noise_at(slot, t) - p.line_sum_at(slot, t)).abs());
+            }
+        }
+        assert!(
+            worst <= bound && worst > bound / 2.0,
+            "{worst:e} vs {bound:e}"
+        );
+    }
+
+    #[test]
+    fn a_lines_spline_stays_within_the_knot_factor() {
+        // one line sin(θu + φ) (u = t/Δ, θ = ωΔ), its control points
+        // λ·sin(θj + φ): sampled over the phase and the cell, the spline S
+        // and S'' stay within λ of the line's 1 and θ²
+        // (`Imperfect::knot_factor`); and it interpolates the line at the
+        // knots
+        let names: Vec<String> = ["+REF", "-REF", "A"].map(String::from).to_vec();
+        let p = Imperfect::draw(&Imperfections::eai680(0), &names, &[2], &[]);
+        for theta in [0.05, 0.3, std::f64::consts::FRAC_PI_4, 1.5] {
+            let lambda = spline_gain(&p.weights, theta);
+            let (mut top, mut top2) = (0.0f64, 0.0f64);
+            for k in 0..360 {
+                let phi = k as f64 * std::f64::consts::TAU / 360.0;
+                let c = |m: usize| {
+                    lambda * (theta * (Imperfect::first(0) + m as i64) as f64 + phi).sin()
+                };
+                let at0 = spline(&p.cell_weights(0.0), c);
+                assert!((at0 - phi.sin()).abs() < 1e-14, "θ {theta}: {at0}");
+                for i in 0..=200 {
+                    let s = i as f64 / 200.0;
+                    top = top.max(spline(&p.cell_weights(s), c).abs());
+                    let s2 = spline(&p.rate_weights(s, 2), c) / (theta * theta);
+                    top2 = top2.max(s2.abs());
+                }
+            }
+            let close = lambda * (1.0 + 1e-13);
+            assert!(
+                top <= close && top2 <= close,
+                "θ {theta}: {top}, {top2} vs {lambda}"
+            );
+            assert!(lambda > 1.0 && top > 1.0 - 1e-9, "θ {theta}: {top}");
+        }
+        // the machine's factor is this gain at Δ = noise_interval/4
+        for (f, w) in p.knot_factor().iter().zip(p.omega) {
+            let theta = w * p.noise_interval / KNOTS_PER_INTERVAL;
+            assert_eq!(*f, spline_gain(&p.weights, theta));
+            assert!(theta <= std::f64::consts::FRAC_PI_4 && *f < 1.17);
+        }
+    }
+
+    #[test]
+    fn the_noise_rate_is_the_splines_and_near_the_lines() {
+        // the spline's derivative: a central difference of the noise (h far
+        // inside a cell, the spline a quintic there) is off by h²/6·|S'''|,
+        // |S'''| ≤ Σₖ λₖ·a·ωₖ³ (third differences, as S'' in
+        // `Imperfect::knot_factor`), and the rounding (1e-19 V over 2.5e-6 s);
+        // the lines' derivative within Σₖ a·E₁(ωₖΔ)/Δ (`spline_error`)
+        let names: Vec<String> = ["+REF", "-REF", "A"].map(String::from).to_vec();
+        let p = Imperfect::draw(&Imperfections::eai680(5), &names, &[2], &[]);
+        let a = p.line_amplitude();
+        let third: f64 = p
+            .omega
+            .iter()
+            .zip(p.lambda)
+            .map(|(w, l)| l * a * w.powi(3))
+            .sum();
+        let bound: f64 = p
+            .omega
+            .iter()
+            .map(|w| a * spline_error(w * p.knot, 1))
+            .sum::<f64>()
+            / p.knot;
+        let h = 1e-3 * p.knot;
+        let mut worst = 0.0f64;
+        for j in 0..4000 {
+            let t = (j as f64 + 0.37) * p.knot * 0.93;
+            let fd = (p.noise_at(2, t + h) - p.noise_at(2, t - h)) / (2.0 * h);
+            let d = p.noise_rate(2, t);
+            assert!(
+                (fd - d).abs() < h * h / 6.0 * third + 1e-12,
+                "{fd} vs {d} at {t}"
+            );
+            let exact: f64 = p
+                .lines_of(2)
+                .unwrap()
+                .iter()
+                .zip(p.omega)
+                .map(|(&(a, b), w)| {
+                    let (s, c) = sin_cos(w * t);
+                    w * (a * c - b * s)
+                })
+                .sum();
+            worst = worst.max((d - exact).abs());
+        }
+        // measured 1.37e-5 V/s against the bound's 1.68e-5
+        assert!(
+            worst <= bound && worst > bound / 2.0,
+            "{worst:e} vs {bound:e}"
+        );
     }
 
     #[test]
@@ -831,10 +1312,10 @@ mod tests {
         // cross terms average to a few tenths of a percent)
         let (mut s2, mut st) = (0.0, 0.0);
         let n = 200_000;
-        let mut buf = vec![0.0; 4];
+        let (mut buf, mut ring) = (vec![0.0; 4], p.knots());
         for j in 0..n {
             let t = j as f64 * 1e-4;
-            p.fill_noise(t, &mut buf);
+            p.fill_noise(t, &mut ring, &mut buf);
             assert_eq!(buf[2], p.noise_at(2, t), "fill_noise and noise_at agree");
             s2 += buf[2] * buf[2];
             st += buf[2] * buf[3];

@@ -30,7 +30,7 @@ mod tests;
 pub use switch::SwitchMode;
 pub(super) use tape::Tape;
 
-use super::imperfect::Imperfect;
+use super::imperfect::{Imperfect, Knots};
 use super::program::{EvalFault, Program, SwitchKind};
 use high_gain::HighGainScratch;
 
@@ -70,6 +70,8 @@ pub struct Workspace {
     /// a passive slot, see `errors::passive_noise`).
     noise: Vec<f64>,
     noise_t: f64,
+    /// The control points of the noise's spline ([`Knots`]).
+    knots: Knots,
 }
 
 /// What one pass of the tape reads and writes besides the states, the
@@ -80,6 +82,7 @@ struct Pass<'a> {
     alpha: f64,
     noise: &'a mut [f64],
     noise_t: &'a mut f64,
+    knots: &'a mut Knots,
     fault: &'a mut Option<EvalFault>,
     clipped: &'a mut [bool],
     hg: &'a mut HighGainScratch,
@@ -96,6 +99,7 @@ impl Workspace {
                 alpha: self.alpha,
                 noise: &mut self.noise,
                 noise_t: &mut self.noise_t,
+                knots: &mut self.knots,
                 fault: &mut self.fault,
                 clipped: &mut self.clipped,
                 hg: &mut self.hg,
@@ -135,6 +139,10 @@ impl Program {
             hg: HighGainScratch::new(&self.high_gains),
             noise: errors::passive_noise(self),
             noise_t: f64::NAN,
+            knots: self
+                .imperfect
+                .as_ref()
+                .map_or_else(Knots::none, |im| im.knots()),
         }
     }
 
@@ -334,7 +342,7 @@ impl Program {
         sig[0] = self.reference;
         sig[1] = -self.reference;
         if let Some(im) = &self.imperfect {
-            refresh_noise(im, p.t, p.noise, p.noise_t);
+            refresh_noise(im, p.t, p.noise, p.noise_t, p.knots);
         }
         let tape = &self.tape;
         // native code where the program has it (`native/`)
@@ -356,11 +364,13 @@ impl Program {
 
 /// The noise at `t` into `noise`, unless it already holds it (`noise_t`):
 /// the noise is a function of time alone, computed once per time for every
-/// amplifier (the passes of a slide or of a high-gain solve share it).
+/// amplifier (the passes of a slide or of a high-gain solve share it),
+/// from the control points in the ring `knots` (computed there when a
+/// pass reaches a new cell).
 #[inline]
-fn refresh_noise(im: &Imperfect, t: f64, noise: &mut [f64], noise_t: &mut f64) {
+fn refresh_noise(im: &Imperfect, t: f64, noise: &mut [f64], noise_t: &mut f64, knots: &mut Knots) {
     if noise_t.to_bits() != t.to_bits() {
-        im.fill_noise(t, noise);
+        im.fill_noise(t, knots, noise);
         *noise_t = t;
     }
 }

@@ -130,7 +130,7 @@ fn reference(prog: &Program, x: &[f64], operate: bool, modes: &[SwitchMode], t: 
     let r = prog.reference;
     let mut noise = super::errors::passive_noise(prog);
     if let Some(im) = &prog.imperfect {
-        im.fill_noise(t, &mut noise);
+        im.fill_noise(t, &mut im.knots(), &mut noise);
     }
     let limit = |v: f64, slot: usize, clipped: &mut Vec<bool>| {
         if prog.realistic && prog.saturates[slot] {

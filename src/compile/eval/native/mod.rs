@@ -210,7 +210,7 @@ impl Code {
 #[inline(never)]
 fn fill_noise(prog: &Program, ws: &mut Workspace) {
     if let Some(im) = &prog.imperfect {
-        super::refresh_noise(im, ws.t, &mut ws.noise, &mut ws.noise_t);
+        super::refresh_noise(im, ws.t, &mut ws.noise, &mut ws.noise_t, &mut ws.knots);
     }
 }
 

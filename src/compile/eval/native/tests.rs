@@ -131,7 +131,7 @@ fn native_is_the_tape(prog: &Program, states: usize) -> usize {
             // a time of a long run, its noise on every amplifier (the
             // noise of a passive slot stays −0: `errors::passive_noise`)
             ws.t = (rng.next() + 2.0) * 25.0;
-            im.fill_noise(ws.t, &mut ws.noise);
+            im.fill_noise(ws.t, &mut ws.knots, &mut ws.noise);
         }
         tape_pass(prog, &x, operate, &mut ws, &mut sig_t, &mut dx_t);
         let fault_t = ws.fault.take();
@@ -259,7 +259,7 @@ fn the_imperfect_machines_errors_reach_the_native_signals() {
     let run = |prog: &Program| {
         let mut ws = prog.workspace();
         if let Some(im) = &prog.imperfect {
-            im.fill_noise(1.25, &mut ws.noise);
+            im.fill_noise(1.25, &mut ws.knots, &mut ws.noise);
         }
         let (mut sig, mut dx) = (vec![0.0; prog.names.len()], vec![0.0; prog.n_states()]);
         sig[0] = prog.reference;
@@ -351,7 +351,7 @@ fn signed_zeros_and_nans_take_the_tapes_path() {
 fn signed_zeros_and_nans(prog: &Program, t: Option<f64>) {
     let mut ws = prog.workspace();
     if let (Some(im), Some(t)) = (&prog.imperfect, t) {
-        im.fill_noise(t, &mut ws.noise);
+        im.fill_noise(t, &mut ws.knots, &mut ws.noise);
     }
     let specials = [
         0.0,
