@@ -119,6 +119,14 @@ const _: () = assert!(DEGREE % 2 == 1 && DEGREE < 8 && RING >= 2 * (DEGREE + 1))
 /// SSE2's) while the block's lines are added.
 const BLOCK: usize = 16;
 
+/// Amplifiers a vector of the spline's sum (an AVX register's doubles).
+const LANES: usize = 4;
+const _: () = assert!(BLOCK % LANES == 0);
+
+/// The entries of one group of [`Knots::data`]: the ring, then its first
+/// `DEGREE` entries again (a cell's control points never wrap).
+const SPAN: usize = RING + DEGREE;
+
 /// A 64-bit key of an element's id (FNV-1a, Fowler–Noll–Vo), so that an
 /// amplifier's draws depend on its name, not on its position: adding or
 /// removing another element changes nobody else's offset or noise.
@@ -355,15 +363,21 @@ pub struct Imperfect {
 pub struct Knots {
     /// Per entry, the knot's index (`i64::MIN`: empty).
     tag: [i64; RING],
-    /// Per entry, `stride` control points by the index of the amplifier in
-    /// `noisy` (zeros past the last).
+    /// The control points by group of [`LANES`] entries of `noisy`: per
+    /// group, [`SPAN`] entries of `LANES` values, the ring's `RING` then
+    /// its first `DEGREE` again, so that a cell's `DEGREE + 1` control
+    /// points are consecutive from one base (zeros past the last amplifier).
     data: Vec<f64>,
+    /// One knot's control points as [`Imperfect::control_points`] makes
+    /// them, by the index in `noisy`, before they go into `data`.
+    fresh: Vec<f64>,
     /// The noisy slots rounded up to whole blocks.
     stride: usize,
-    /// The cell of the last fill (`i64::MIN`: none) and where its control
-    /// points start in `data`: a cell's passes look them up once.
+    /// The cell of the last fill (`i64::MIN`: none) and where its first
+    /// control point starts in each group of `data`: a cell's passes look
+    /// them up once.
     cell: i64,
-    at: [usize; DEGREE + 1],
+    base: usize,
 }
 
 impl Knots {
@@ -372,9 +386,10 @@ impl Knots {
         Knots {
             tag: [i64::MIN; RING],
             data: Vec::new(),
+            fresh: Vec::new(),
             stride: 0,
             cell: i64::MIN,
-            at: [0; DEGREE + 1],
+            base: 0,
         }
     }
 }
@@ -553,7 +568,8 @@ impl Imperfect {
     pub fn knots(&self) -> Knots {
         let stride = self.noisy.len().div_ceil(BLOCK) * BLOCK;
         Knots {
-            data: vec![0.0; RING * stride],
+            data: vec![0.0; SPAN * stride],
+            fresh: vec![0.0; stride],
             stride,
             ..Knots::none()
         }
@@ -633,43 +649,72 @@ impl Imperfect {
         );
         let n = knots.stride;
         assert!(
-            n * 2 * NOISE_LINES == self.blocks.len() && knots.data.len() == RING * n,
+            n * 2 * NOISE_LINES == self.blocks.len()
+                && knots.data.len() == SPAN * n
+                && knots.fresh.len() == n,
             "a ring of control points of another machine"
         );
         let avx = avx && has_avx();
         let (j, s) = self.cell(t);
         if knots.cell != j {
-            for m in 0..=DEGREE {
-                knots.at[m] = n * self.knot_entry(Self::first(j) + m as i64, knots, avx);
-            }
-            knots.cell = j;
+            self.cell_entries(j, knots, avx);
         }
-        let at = knots.at;
+        let base = knots.base;
         #[cfg(target_arch = "x86_64")]
         if avx {
-            // SAFETY: the processor has AVX (`has_avx`), every `at` starts
-            // an entry of `n` values in `knots.data`, `n` covers `noisy` in
-            // whole blocks, and `out` covers every noisy slot (asserted above)
-            unsafe { self.spline_avx(s, &at, &knots.data, out) };
+            // SAFETY: the processor has AVX (`has_avx`), `base` is below
+            // `RING·LANES`, so a cell's entries end within each group of
+            // `SPAN·LANES` values, `data` holds `n/LANES` groups, `n` covers
+            // `noisy` in whole blocks, and `out` covers every noisy slot
+            // (asserted above)
+            unsafe { self.spline_avx(s, base, &knots.data, out) };
             return;
         }
         let w = self.cell_weights(s);
         for (i, &slot) in self.noisy.iter().enumerate() {
-            out[slot as usize] = spline(&w, |m| knots.data[at[m] + i]);
+            let at = (i / LANES) * SPAN * LANES + base + i % LANES;
+            out[slot as usize] = spline(&w, |m| knots.data[at + m * LANES]);
         }
+    }
+
+    /// Cell `j`'s control points into the ring where they are not there
+    /// already, and where they start (`knots.base`).
+    #[inline(never)]
+    fn cell_entries(&self, j: i64, knots: &mut Knots, avx: bool) {
+        let first = Self::first(j);
+        let e = first.rem_euclid(RING as i64) as usize;
+        for m in 0..=DEGREE {
+            let (k, e) = (first + m as i64, (e + m) % RING);
+            if knots.tag[e] != k {
+                self.control_points(k, &mut knots.fresh, avx);
+                for (g, group) in knots.data.chunks_exact_mut(SPAN * LANES).enumerate() {
+                    let fresh = &knots.fresh[g * LANES..(g + 1) * LANES];
+                    group[e * LANES..(e + 1) * LANES].copy_from_slice(fresh);
+                    if e < DEGREE {
+                        let e = e + RING;
+                        group[e * LANES..(e + 1) * LANES].copy_from_slice(fresh);
+                    }
+                }
+                knots.tag[e] = k;
+            }
+        }
+        knots.cell = j;
+        knots.base = e * LANES;
     }
 
     /// The spline's sum in AVX at `s`: the weights by Horner's rule in two
     /// vectors (each lane as [`Imperfect::cell_weights`] has it), then four
-    /// amplifiers a vector, each lane as [`spline`] adds it.
+    /// amplifiers a vector, each lane as [`spline`] adds it, the control
+    /// points `LANES` values apart from one pointer per group.
     ///
     /// # Safety
-    /// The processor must have AVX; each of `at` must start `stride` values
-    /// of `data`, the noisy slots rounded up to whole blocks, and `out`
-    /// must cover every noisy slot.
+    /// The processor must have AVX; `data` must hold a group of
+    /// `SPAN·LANES` values for every `LANES` noisy slots, `base + (DEGREE +
+    /// 1)·LANES` at most a group's length, and `out` must cover every noisy
+    /// slot.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    unsafe fn spline_avx(&self, s: f64, at: &[usize; DEGREE + 1], data: &[f64], out: &mut [f64]) {
+    unsafe fn spline_avx(&self, s: f64, base: usize, data: &[f64], out: &mut [f64]) {
         use std::arch::x86_64::*;
         let sv = _mm256_set1_pd(s);
         let (mut lo, mut hi) = (_mm256_setzero_pd(), _mm256_setzero_pd());
@@ -682,42 +727,34 @@ impl Imperfect {
         _mm256_storeu_pd(ws.as_mut_ptr(), lo);
         _mm256_storeu_pd(ws.as_mut_ptr().add(4), hi);
         let w: [__m256d; DEGREE + 1] = std::array::from_fn(|m| _mm256_broadcast_sd(&ws[m]));
-        let p = data.as_ptr();
         let o = out.as_mut_ptr();
-        for (q, four) in self.noisy.chunks(4).enumerate() {
-            let i = 4 * q;
-            let mut acc = _mm256_mul_pd(w[0], _mm256_loadu_pd(p.add(at[0] + i)));
-            for m in 1..=DEGREE {
-                let c = _mm256_loadu_pd(p.add(at[m] + i));
-                acc = _mm256_add_pd(acc, _mm256_mul_pd(w[m], c));
+        let sum = |q: usize| {
+            let p = data.as_ptr().add(q * SPAN * LANES + base);
+            let mut acc = _mm256_mul_pd(w[0], _mm256_loadu_pd(p));
+            for (m, w) in w.iter().enumerate().skip(1) {
+                let c = _mm256_loadu_pd(p.add(m * LANES));
+                acc = _mm256_add_pd(acc, _mm256_mul_pd(*w, c));
             }
-            if let &[a, b, c, d] = four {
-                let (lo, hi) = (_mm256_castpd256_pd128(acc), _mm256_extractf128_pd::<1>(acc));
-                _mm_storel_pd(o.add(a as usize), lo);
-                _mm_storeh_pd(o.add(b as usize), lo);
-                _mm_storel_pd(o.add(c as usize), hi);
-                _mm_storeh_pd(o.add(d as usize), hi);
-            } else {
-                let mut v = [0.0; 4];
-                _mm256_storeu_pd(v.as_mut_ptr(), acc);
-                for (&slot, v) in four.iter().zip(v) {
-                    *o.add(slot as usize) = v;
-                }
+            acc
+        };
+        let four = self.noisy.chunks_exact(LANES);
+        let rest = four.remainder();
+        let q = self.noisy.len() / LANES;
+        for (q, four) in four.enumerate() {
+            let acc = sum(q);
+            let (lo, hi) = (_mm256_castpd256_pd128(acc), _mm256_extractf128_pd::<1>(acc));
+            _mm_storel_pd(o.add(four[0] as usize), lo);
+            _mm_storeh_pd(o.add(four[1] as usize), lo);
+            _mm_storel_pd(o.add(four[2] as usize), hi);
+            _mm_storeh_pd(o.add(four[3] as usize), hi);
+        }
+        if !rest.is_empty() {
+            let mut v = [0.0; LANES];
+            _mm256_storeu_pd(v.as_mut_ptr(), sum(q));
+            for (&slot, v) in rest.iter().zip(v) {
+                *o.add(slot as usize) = v;
             }
         }
-    }
-
-    /// The ring's entry holding knot `j`'s control points, computed into it
-    /// unless it is there already.
-    #[inline]
-    fn knot_entry(&self, j: i64, knots: &mut Knots, avx: bool) -> usize {
-        let e = j.rem_euclid(RING as i64) as usize;
-        if knots.tag[e] != j {
-            let n = knots.stride;
-            self.control_points(j, &mut knots.data[e * n..(e + 1) * n], avx);
-            knots.tag[e] = j;
-        }
-        e
     }
 
     /// Knot `j`'s control points into `c` (by the index in `noisy`; `c`
@@ -751,7 +788,6 @@ impl Imperfect {
     #[target_feature(enable = "avx")]
     unsafe fn control_points_avx(&self, t: f64, c: &mut [f64]) {
         use std::arch::x86_64::*;
-        const LANES: usize = 4;
         const VECS: usize = BLOCK / LANES;
         let (mut sin, mut cos) = ([0.0; NOISE_LINES], [0.0; NOISE_LINES]);
         let tv = _mm256_set1_pd(t);
@@ -1122,7 +1158,7 @@ mod tests {
         let (mut ring, mut plain_ring) = (p.knots(), p.knots());
         // times as a run visits them: forward in stages, back to a step's
         // start (a rejection, event location), and jumps past the ring's
-        // eight knots (a new run's start, a reset), before zero too
+        // knots (a new run's start, a reset), before zero too
         let times = (0..500).map(|j| {
             let t = j as f64 * 0.000_237 - 0.01;
             match j % 7 {
