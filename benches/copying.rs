@@ -26,7 +26,7 @@
 //!   (`imperfections: Eai680`, seed 0: smooth noise, drift, offsets, errors),
 //!   side by side; throughput in right-hand-side evaluations, so the two
 //!   compare per evaluation (16 254 steps / 54 rejected / 239 437
-//!   evaluations against 25 292 / 2 / 378 196; per step, divide the times
+//!   evaluations against 25 296 / 1 / 377 927; per step, divide the times
 //!   by the steps). Left out without the scaled patch (the machine
 //!   refuses imperfections on an unscaled one);
 //! - `copying_rhs/patch`, `copying_rhs/direct`: one right-hand side at each
