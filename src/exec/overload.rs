@@ -108,6 +108,8 @@ pub struct Overloads {
     /// ([`Overloads::offer`]: an exactly integrated oscillator's outputs),
     /// never flagged.
     closed: Vec<bool>,
+    /// Whether any is.
+    any_closed: bool,
 }
 
 /// Whether the amplifier on `slot` is overloaded in the last evaluation
@@ -753,6 +755,7 @@ impl Overloads {
             probe_theta: Vec::with_capacity(MAX_PROBES + 2),
             probe_values: Vec::with_capacity((MAX_PROBES + 2) * n),
             closed: vec![false; n],
+            any_closed: false,
         }
     }
 
@@ -788,6 +791,12 @@ impl Overloads {
             self.track_steady(rhs, t);
         } else {
             self.track_any(rhs, t);
+        }
+        if self.any_closed {
+            // the closed forms' crests are the executor's (both passes
+            // flag, the steady one lane-wise without `flag`)
+            let closed = &self.closed;
+            self.flagged.retain(|f| !closed[f.0]);
         }
         !self.flagged.is_empty()
     }
@@ -927,9 +936,6 @@ impl Overloads {
     fn flag(&mut self, p: &Parabola) {
         let [h0, h1, h2] = &self.hist;
         for &i in &self.maybe {
-            if self.closed[i] {
-                continue;
-            }
             let hist = [h0[i], h1[i], h2[i]];
             if let Some((sign, x)) = p.crest(self.above[i], &hist, self.known[i], self.now[i]) {
                 self.flagged.push((i, sign, x));
@@ -976,6 +982,7 @@ impl Overloads {
     /// looked for.
     pub fn close(&mut self, i: usize) {
         self.closed[i] = true;
+        self.any_closed = true;
     }
 
     /// Whether `value` would top amplifier `i`'s peak (a crest that does
