@@ -29,7 +29,7 @@
 //! relay never slides; where an ideal one would, it chatters at the rate
 //! its delay allows.
 
-use super::overload::Lanes;
+use super::overload::Width;
 use super::record::{chatter, Chatter, Event, EventKind};
 use super::stepper::{State, Stepper};
 use super::{Rhs, RunError};
@@ -175,8 +175,8 @@ pub struct Events {
     /// after a step without an event (swapped with `prev`, `prev_end`).
     next: Vec<f64>,
     next_end: Vec<f64>,
-    /// The width [`Events::quiet`] takes the switches at ([`Lanes`]).
-    lanes: Lanes,
+    /// The width [`Events::quiet`] takes the switches at ([`Width`]).
+    lanes: Width,
     /// Whether [`Events::locate`] evaluated inside the step just taken
     /// (the workspace then holds that point, not the step's end).
     pub looked: bool,
@@ -236,7 +236,7 @@ impl Events {
             prev_end: vec![f64::NAN; n],
             next: vec![f64::NAN; n],
             next_end: vec![f64::NAN; n],
-            lanes: Lanes::detect(),
+            lanes: Width::detect(),
             looked: false,
         }
     }
@@ -274,8 +274,8 @@ impl Events {
     /// The pass also copies the step's ends into `next`, `next_end`.
     fn quiet(&mut self, h: f64) -> (bool, bool) {
         #[cfg(target_arch = "x86_64")]
-        if self.lanes == Lanes::Four {
-            // SAFETY: the processor has AVX (`Lanes::Four`)
+        if self.lanes == Width::Four {
+            // SAFETY: the processor has AVX (`Width::Four`)
             return unsafe { self.quiet_avx(h) };
         }
         self.quiet_from(0, [true; 3], h)
@@ -844,7 +844,7 @@ mod tests {
             prev_end: nan.clone(),
             next: nan.clone(),
             next_end: nan,
-            lanes: Lanes::detect(),
+            lanes: Width::detect(),
             looked: false,
         }
     }
@@ -900,7 +900,7 @@ mod tests {
                 };
             }
             let (history, quiet) = ev.quiet(h);
-            ev.lanes = Lanes::One;
+            ev.lanes = Width::One;
             assert_eq!(ev.quiet(h), (history, quiet), "set {k}");
             assert_eq!(history, ev.prev_h > 0.0 && ev.start == ev.prev_end);
             assert!(ev

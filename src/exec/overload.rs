@@ -55,10 +55,10 @@ const SKIP_TOL: f64 = 1e-7;
 #[derive(Debug)]
 pub struct Overloads {
     /// The amplifiers' output slots, the largest of them, and the width
-    /// the passes over them take ([`Lanes::detect`]).
+    /// the passes over them take ([`Width::detect`]).
     slots: Vec<u32>,
     top: usize,
-    lanes: Lanes,
+    lanes: Width,
     /// A crest no higher than this above an output's peak, relative to
     /// the reference, is not looked for: the larger of [`SKIP_TOL`] and
     /// the run's `rtol`.
@@ -179,25 +179,25 @@ fn vertex(a: f64, ga: f64, b: f64, gb: f64, c: f64, gc: f64) -> Option<(f64, f64
 /// them (`the_wide_passes_are_the_one_output_pass`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
-pub(super) enum Lanes {
+pub(super) enum Width {
     One,
     Two,
     Four,
 }
 
-impl Lanes {
+impl Width {
     /// The widest this processor has.
     pub(super) fn detect() -> Self {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx") {
-                Lanes::Four
+                Width::Four
             } else {
-                Lanes::Two
+                Width::Two
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
-        Lanes::One
+        Width::One
     }
 }
 
@@ -210,17 +210,17 @@ struct Pass<'a> {
     slots: &'a [u32],
     limit: f64,
     t: f64,
-    lanes: Lanes,
+    lanes: Width,
 }
 
 /// The pass over `slots` (the largest of them `top`) at `t` of the
 /// repetition, in `lanes` where the signals cover `top` (else two lanes,
 /// whose reads are checked: a short workspace panics as the one-at-a-time
 /// pass would).
-fn pass<'a>(rhs: &'a Rhs, slots: &'a [u32], top: usize, lanes: Lanes, t: f64) -> Pass<'a> {
+fn pass<'a>(rhs: &'a Rhs, slots: &'a [u32], top: usize, lanes: Width, t: f64) -> Pass<'a> {
     let sig = &rhs.ws.sig[..];
-    let lanes = if lanes == Lanes::Four && top >= sig.len() {
-        Lanes::Two
+    let lanes = if lanes == Width::Four && top >= sig.len() {
+        Width::Two
     } else {
         lanes
     };
@@ -256,7 +256,7 @@ impl Pass<'_> {
     /// # Safety
     /// The processor must have AVX, `i + 3` must be below the slots'
     /// length, and every slot below the signals' ([`pass`] checked it for
-    /// [`Lanes::Four`]).
+    /// [`Width::Four`]).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
     #[inline]
@@ -277,9 +277,9 @@ impl Pass<'_> {
         #[cfg_attr(not(target_arch = "x86_64"), allow(unused_mut))]
         let mut i = 0;
         #[cfg(target_arch = "x86_64")]
-        if self.lanes == Lanes::Four {
+        if self.lanes == Width::Four {
             // SAFETY: the processor has AVX and the signals cover every
-            // slot (`Lanes::Four`, [`pass`])
+            // slot (`Width::Four`, [`pass`])
             let (beyond, done) = unsafe { self.any_beyond_avx() };
             if beyond {
                 return true;
@@ -361,12 +361,12 @@ impl Steady<'_> {
         let mut i = 0;
         #[cfg(target_arch = "x86_64")]
         {
-            if self.read.lanes == Lanes::Four {
+            if self.read.lanes == Width::Four {
                 // SAFETY: the processor has AVX and the signals cover
-                // every slot (`Lanes::Four`, [`pass`])
+                // every slot (`Width::Four`, [`pass`])
                 i = unsafe { self.quads() };
             }
-            if self.read.lanes != Lanes::One {
+            if self.read.lanes != Width::One {
                 i = self.pairs(i);
             }
         }
@@ -647,12 +647,12 @@ impl Seen<'_> {
         let mut i = 0;
         #[cfg(target_arch = "x86_64")]
         {
-            if self.read.lanes == Lanes::Four {
+            if self.read.lanes == Width::Four {
                 // SAFETY: the processor has AVX and the signals cover
-                // every slot (`Lanes::Four`, [`pass`])
+                // every slot (`Width::Four`, [`pass`])
                 i = unsafe { self.quads() };
             }
-            if self.read.lanes != Lanes::One {
+            if self.read.lanes != Width::One {
                 i = self.pairs(i);
             }
         }
@@ -737,7 +737,7 @@ impl Overloads {
             crest_tol: CREST_TOL.max(0.1 * rtol),
             slots: amplifiers.to_vec(),
             top: amplifiers.iter().max().map_or(0, |&s| s as usize),
-            lanes: Lanes::detect(),
+            lanes: Width::detect(),
             now: vec![0.0; n],
             hist: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
             known: vec![0; n],
@@ -878,7 +878,7 @@ impl Overloads {
     /// [`Overloads::track_any`], the outputs read straight from the
     /// signals and taken four at a time in packed AVX operations where the
     /// processor has them, else two at a time in SSE2 (on x86-64; one at a
-    /// time elsewhere, [`Lanes`]), without a branch per output: only a
+    /// time elsewhere, [`Width`]), without a branch per output: only a
     /// group with an output within its change's bound of its peak or
     /// above it leaves the common case, the parabola's bound (`may_crest`)
     /// is taken only for a group with an output within that bound, and
@@ -1014,7 +1014,7 @@ impl Overloads {
     /// the outputs in `now`.
     ///
     /// One pass reads the outputs from the signals, four at a time in
-    /// packed AVX operations or two in SSE2 ([`Lanes`]): their peaks, and
+    /// packed AVX operations or two in SSE2 ([`Width`]): their peaks, and
     /// on an ideal machine whether one is beyond the reference (the test
     /// of [`Overloads::any_overloaded`]); only a group with a new peak
     /// stores it.
@@ -1311,9 +1311,9 @@ pub(super) mod tests {
     }
 
     /// The widths this processor has, narrowest first.
-    fn widths() -> Vec<Lanes> {
-        let widest = Lanes::detect();
-        [Lanes::One, Lanes::Two, Lanes::Four]
+    fn widths() -> Vec<Width> {
+        let widest = Width::detect();
+        [Width::One, Width::Two, Width::Four]
             .into_iter()
             .filter(|&l| l as u8 <= widest as u8)
             .collect()
@@ -1367,7 +1367,7 @@ pub(super) mod tests {
                 })
                 .collect();
             let (mut fast, mut slow) = (Overloads::new(amps, rtol), Overloads::new(amps, rtol));
-            (fast.lanes, slow.lanes) = (lanes, Lanes::One);
+            (fast.lanes, slow.lanes) = (lanes, Width::One);
             let (mut t, mut flagged, mut lit) = (0.0, 0, 0);
             let mut lamps = vec![false; amps.len()];
             let set = |rhs: &mut Rhs, t: f64, jump: f64| {
