@@ -295,7 +295,11 @@ fn save_never_loses_a_concurrent_write_silently() {
         // its rename, as every anacomp edit takes it), made again when it
         // is refused, as its user would
         loop {
-            let held = anacomp::patch::fsio::Locked::open(&file).unwrap();
+            // a lock it could not take while the page kept saving is
+            // refused in words, and tried again, as its user would
+            let Ok(held) = anacomp::patch::fsio::Locked::open(&file) else {
+                continue;
+            };
             match held.replace(mine.as_bytes()) {
                 Ok(()) => break,
                 Err(e) if anacomp::patch::fsio::is_conflict(&e) => continue,

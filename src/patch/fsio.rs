@@ -344,7 +344,14 @@ impl Locked {
     /// As [`resolve`] (the file must exist); it cannot be opened, locked
     /// or read; it is larger than [`max_file_bytes`].
     pub fn open(path: &Path) -> io::Result<Locked> {
-        for _ in 0..LOCK_TRIES {
+        for attempt in 0..LOCK_TRIES as u64 {
+            if attempt > 0 {
+                // the other writer renamed a new file in while this one
+                // waited: give its next write room (0.1 ms more each time,
+                // half a second over every attempt), or a writer saving in
+                // a loop could win every race
+                std::thread::sleep(std::time::Duration::from_micros(100 * attempt));
+            }
             let target = resolve(path)?;
             let file = File::open(&target.path)?;
             lock_exclusive(&file)?;
