@@ -525,8 +525,8 @@ fn accuracy(rtol: f64, atol: f64, method: Option<&str>, max_step: Option<f64>, b
          max|z - z(rtol 1e-12)| {:.2e} in ({} steps), max|z - z_direct| {:.2e} in; \
          peaks: largest difference {:.2e} of the reference ({}); \
          the sine SIN: largest difference {:.1} % of its amplitude, amplitude at the end {:.1} %",
-        if eighth { "DOP853" } else { "DP5" },
-        max_step.map_or("as bundled".to_string(), |m| format!("{m:e}")),
+        method_name(eighth),
+        step_cap(max_step),
         s.steps,
         s.rejected,
         s.rhs_evals,
@@ -612,8 +612,8 @@ fn exact_sine(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>, n: usiz
         "the sine exact, {} rtol {rtol:e} atol {atol:e} max_step {}: {} steps, {} rejected, \
          {} evaluations, best {:.2} ms of {n}; max|z - z_direct| {:.2e} in; \
          the sine SIN: largest difference {:.2} % of its amplitude, amplitude at the end {:.1} %",
-        if eighth { "DOP853" } else { "DP5" },
-        max_step.map_or("as bundled".to_string(), |m| format!("{m:e}")),
+        method_name(eighth),
+        step_cap(max_step),
         s.steps,
         s.rejected,
         s.rhs_evals,
@@ -622,4 +622,18 @@ fn exact_sine(rtol: f64, atol: f64, eighth: bool, max_step: Option<f64>, n: usiz
         100.0 * sin_err,
         100.0 * sin_end,
     );
+}
+
+/// The method's name in the accuracy lines.
+fn method_name(eighth: bool) -> &'static str {
+    if eighth {
+        "DOP853"
+    } else {
+        "DP5"
+    }
+}
+
+/// A `max_step` in the accuracy lines (none: the patch's own).
+fn step_cap(max_step: Option<f64>) -> String {
+    max_step.map_or("as bundled".to_string(), |m| format!("{m:e}"))
 }
