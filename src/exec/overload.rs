@@ -112,6 +112,13 @@ pub struct Overloads {
     any_closed: bool,
 }
 
+/// The ideal machine's overload: an output beyond the reference (by more
+/// than rounding: an output sitting on it is not one).
+#[inline]
+fn ideal_limit(rhs: &Rhs) -> f64 {
+    rhs.prog.reference() * (1.0 + 1e-12)
+}
+
 /// Whether the amplifier on `slot` is overloaded in the last evaluation
 /// (on a scaled patch): an ideal machine computes on past the reference,
 /// so beyond it (to rounding) is the overload; a realistic one holds its
@@ -123,7 +130,7 @@ fn overloaded(rhs: &Rhs, slot: u32) -> bool {
     if rhs.prog.realistic() {
         rhs.ws.clipped[slot as usize]
     } else {
-        rhs.ws.sig[slot as usize].abs() > rhs.prog.reference() * (1.0 + 1e-12)
+        rhs.ws.sig[slot as usize].abs() > ideal_limit(rhs)
     }
 }
 
@@ -227,7 +234,7 @@ fn pass<'a>(rhs: &'a Rhs, slots: &'a [u32], top: usize, lanes: Width, t: f64) ->
     Pass {
         sig,
         slots,
-        limit: rhs.prog.reference() * (1.0 + 1e-12),
+        limit: ideal_limit(rhs),
         t: rhs.offset + t,
         lanes,
     }
@@ -998,7 +1005,7 @@ impl Overloads {
     pub fn offer(&mut self, rhs: &Rhs, i: usize, value: f64, t: f64) {
         let t = rhs.offset + t;
         see(&mut self.peak[i], &mut self.peak_t[i], value, t);
-        if rhs.prog.scaled() && value.abs() > rhs.prog.reference() * (1.0 + 1e-12) {
+        if rhs.prog.scaled() && value.abs() > ideal_limit(rhs) {
             self.first[i].get_or_insert(t);
         }
     }
@@ -1059,7 +1066,7 @@ impl Overloads {
         if rhs.prog.realistic() {
             return true;
         }
-        let limit = rhs.prog.reference() * (1.0 + 1e-12);
+        let limit = ideal_limit(rhs);
         self.now.iter().any(|v| v.abs() > limit)
     }
 
